@@ -1,0 +1,36 @@
+//! # planner-core
+//!
+//! The fixed-memory core of searchplan: the model of Papaioannou et al., "Towards Automated
+//! 3D Search Planning for Emergency Response Missions" (2021), and the pieces that make it
+//! solvable on a companion computer.
+//!
+//! Where each part of the paper lives:
+//!
+//! | paper | module |
+//! |---|---|
+//! | eq `cuboid_def`, compound objects (sec 4.3) | [`geometry`] |
+//! | eq `agent_dynamics`, condensed dynamics of Program P2 | [`dynamics`] |
+//! | eqs `camera_model`, `pd`, `conf` (sec 4.2) | [`camera`] |
+//! | 3D zone construction (sec 5.2.1) | [`zones`] |
+//! | mission specification (sec 5, 6.1) | [`mission`] |
+//! | fixed capacities | [`limits`] |
+//!
+//! The crate is `#![no_std]` unless the `std` feature is on. Nothing here allocates: every
+//! collection is a `heapless` one whose capacity is a constant of [`limits`].
+#![cfg_attr(not(feature = "std"), no_std)]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod camera;
+pub mod dynamics;
+pub mod geometry;
+pub mod limits;
+pub mod mission;
+pub mod zones;
+
+#[cfg(feature = "solver")]
+pub mod bnb;
+#[cfg(feature = "solver")]
+pub mod lp;
+#[cfg(feature = "solver")]
+pub mod miqp;
