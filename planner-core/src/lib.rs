@@ -27,10 +27,3 @@ pub mod geometry;
 pub mod limits;
 pub mod mission;
 pub mod zones;
-
-#[cfg(feature = "solver")]
-pub mod bnb;
-#[cfg(feature = "solver")]
-pub mod lp;
-#[cfg(feature = "solver")]
-pub mod miqp;

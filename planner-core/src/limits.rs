@@ -1,0 +1,26 @@
+//! Fixed capacities of the planner.
+//!
+//! Every collection in planner-core is a `heapless` one sized by a constant here, so the
+//! memory a mission needs is known at compile time. A mission that needs more than one of
+//! these is refused with an error naming the limit; nothing is ever truncated.
+
+/// Objects of interest in one mission.
+pub const MAX_OBJECTS: usize = 4;
+/// Obstacles in one mission (each a compound object of up to [`MAX_OBSTACLE_PARTS`] cuboids).
+pub const MAX_OBSTACLES: usize = 8;
+/// Cuboids that make one compound obstacle.
+pub const MAX_OBSTACLE_PARTS: usize = 4;
+/// Faces searched on one object (a cuboid has six).
+pub const MAX_FACES: usize = 6;
+/// Zones built around one object (the paper's evaluation uses three).
+pub const MAX_ZONES: usize = 5;
+/// Cuboids (face cells) in one zone, over all searched faces of its object.
+pub const MAX_CUBES_PER_ZONE: usize = 96;
+/// Steps of the whole mission horizon `T`.
+pub const MAX_HORIZON_STEPS: usize = 1000;
+/// Steps of one rolling-horizon window `N`.
+pub const MAX_WINDOW_STEPS: usize = 30;
+/// Bytes of a name in a mission file.
+pub const MAX_NAME_BYTES: usize = 32;
+/// Bytes of a postcard-encoded mission upload.
+pub const MAX_MISSION_BYTES: usize = 4096;

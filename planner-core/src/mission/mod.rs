@@ -1,0 +1,509 @@
+//! The mission: parsed, validated once, then trusted by everything downstream.
+//!
+//! [`MissionSpec`] is what a person writes (TOML) or what is uploaded (postcard);
+//! [`Mission::new`] is the one place it is checked. Every refusal is a [`MissionError`] that
+//! names the field and why. The validated [`Mission`] holds the model the planner works on:
+//! dynamics (eq `agent_dynamics`), camera (eqs `camera_model`, `pd`), objects with their zones
+//! (sec 5.2.1), obstacles (sec 5.3), the start `x_0`, the goal region (sec 5.4) and the
+//! weights of eq `SAR_objective`.
+
+#[cfg(feature = "serde")]
+mod bounded;
+mod error;
+#[cfg(feature = "std")]
+mod file;
+pub mod spec;
+#[cfg(feature = "serde")]
+mod upload;
+
+use heapless::Vec;
+use nalgebra::Vector3;
+
+pub use error::{FieldPath, MissionError, Problem};
+#[cfg(feature = "std")]
+pub use file::LoadError;
+pub use spec::{
+    BoxSpec, CameraSpec, GoalSpec, MissionSpec, Name, ObjectSpec, ObjectiveSpec, ObstacleSpec,
+    StartSpec, VehicleSpec,
+};
+#[cfg(feature = "serde")]
+pub use upload::UploadError;
+
+use crate::camera::Camera;
+use crate::dynamics::{Bounds3, Dynamics, State};
+use crate::geometry::{Compound, Cuboid, CuboidError, FaceDir, Point};
+use crate::limits::{MAX_FACES, MAX_HORIZON_STEPS, MAX_OBSTACLE_PARTS, MAX_ZONES};
+use crate::zones::{quantised_specs, Zone, ZoneBuilder, ZoneError, ZoneIndex, ZoneSpec};
+
+/// An object of interest: at least one of its zones guarantees its `Q`.
+///
+/// Its zones are not stored here (a zone of [`crate::limits::MAX_CUBES_PER_ZONE`] cuboids is
+/// large): [`Mission::zones`] and [`Mission::zone`] build them, the same every time.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectOfInterest {
+    /// Its name.
+    pub name: Name,
+    /// Its cuboid.
+    pub cuboid: Cuboid,
+    /// The faces to search.
+    pub faces: Vec<FaceDir, MAX_FACES>,
+    /// Required detection probability `Q`.
+    pub q: f64,
+}
+
+/// An obstacle: a compound of cuboids.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Obstacle {
+    /// Its name.
+    pub name: Name,
+    /// Its shape.
+    pub shape: Compound<MAX_OBSTACLE_PARTS>,
+}
+
+/// The goal region and the steps `[tau, T]` it must be reached in (eqs G_1..G_3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// The region `G`.
+    pub region: Cuboid,
+    /// `tau`.
+    pub earliest_step: u16,
+    /// `T`.
+    pub latest_step: u16,
+}
+
+/// The weights of eq `SAR_objective`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Weights {
+    /// `w1` on the path error penalty (eq `PEP`).
+    pub path_error: f64,
+    /// `w2` on the input fluctuation penalty (eq `IFP`).
+    pub input_fluctuation: f64,
+}
+
+/// A validated mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mission {
+    spec: MissionSpec,
+    /// The world box.
+    pub world: Cuboid,
+    /// Where the vehicle's centre may be: the world less the vehicle radius, below the
+    /// ceiling.
+    pub envelope: Cuboid,
+    /// The vehicle model and bounds.
+    pub dynamics: Dynamics,
+    /// The vehicle radius, metres.
+    pub radius_m: f64,
+    /// Clearance kept beyond the radius, metres.
+    pub safety_margin_m: f64,
+    /// The camera.
+    pub camera: Camera,
+    /// Where the zones lie (sec 5.2.1), zone 1 (nearest) first.
+    pub zone_specs: Vec<ZoneSpec, MAX_ZONES>,
+    /// Objects of interest, with their zones.
+    pub objects: Vec<ObjectOfInterest, { crate::limits::MAX_OBJECTS }>,
+    /// Obstacles.
+    pub obstacles: Vec<Obstacle, { crate::limits::MAX_OBSTACLES }>,
+    /// The initial state `x_0`.
+    pub start: State,
+    /// The goal.
+    pub goal: Goal,
+    /// Objective weights.
+    pub weights: Weights,
+    /// Mission horizon `T`, steps.
+    pub horizon_steps: u16,
+}
+
+impl Mission {
+    /// Validates `spec`: the one place a mission is checked.
+    pub fn new(spec: MissionSpec) -> Result<Self, MissionError> {
+        let s = &spec;
+        if s.name.is_empty() {
+            return Err(MissionError::at("name", Problem::Empty));
+        }
+        in_range(
+            "horizon_steps",
+            f64::from(s.horizon_steps),
+            1.0,
+            MAX_HORIZON_STEPS as f64,
+        )?;
+        let world = cuboid("world", &s.world)?;
+        let v = &s.vehicle;
+        positive("vehicle.mass_kg", v.mass_kg)?;
+        in_range("vehicle.drag", v.drag, 0.0, 0.99)?;
+        positive("vehicle.dt_s", v.dt_s)?;
+        positive("vehicle.speed_max_mps", v.speed_max_mps)?;
+        non_negative("vehicle.radius_m", v.radius_m)?;
+        non_negative("vehicle.safety_margin_m", v.safety_margin_m)?;
+        in_range("vehicle.ceiling_m", v.ceiling_m, world.min.z, world.max.z)?;
+        let input = cuboid(
+            "vehicle.input_min_n",
+            &BoxSpec {
+                min: v.input_min_n,
+                max: v.input_max_n,
+            },
+        )?;
+        let dynamics = Dynamics {
+            mass_kg: v.mass_kg,
+            drag: v.drag,
+            dt_s: v.dt_s,
+            input_n: Bounds3 {
+                min: input.min,
+                max: input.max,
+            },
+            velocity_mps: Bounds3::symmetric(v.speed_max_mps),
+        };
+        let needed_n = dynamics.hover_input_n().z;
+        if input.max.z <= needed_n {
+            let max_n = input.max.z;
+            return Err(MissionError::at(
+                "vehicle.input_max_n",
+                Problem::CannotHover { max_n, needed_n },
+            ));
+        }
+        if input.min.z >= needed_n {
+            let min_n = input.min.z;
+            return Err(MissionError::at(
+                "vehicle.input_min_n",
+                Problem::CannotDescend { min_n, needed_n },
+            ));
+        }
+        let mut top = world.max;
+        top.z = v.ceiling_m;
+        let envelope = Cuboid::new(world.min, top)
+            .ok()
+            .and_then(|c| c.inflated(-v.radius_m).intersection(&c))
+            .ok_or_else(|| MissionError::at("vehicle.radius_m", Problem::OutsideWorld))?;
+
+        let camera = validate_camera(&s.camera)?;
+        let zone_specs = zone_specs(&s.camera, &camera)?;
+
+        let mut obstacles = Vec::new();
+        for (i, o) in s.obstacles.iter().enumerate() {
+            if o.parts.is_empty() {
+                return Err(MissionError::at(
+                    format_args!("obstacles[{i}].parts"),
+                    Problem::Empty,
+                ));
+            }
+            let mut parts = Vec::new();
+            for (j, part) in o.parts.iter().enumerate() {
+                let c = cuboid(format_args!("obstacles[{i}].parts[{j}]"), part)?;
+                // Cannot fail: `parts` has the capacity of `o.parts`.
+                let _ = parts.push(c);
+            }
+            let _ = obstacles.push(Obstacle {
+                name: o.name.clone(),
+                shape: Compound { parts },
+            });
+        }
+
+        let mut objects = Vec::new();
+        for (i, o) in s.objects.iter().enumerate() {
+            let object = validate_object(i, o, &world, &camera, &envelope, &zone_specs)?;
+            let _ = objects.push(object);
+        }
+
+        let start = State {
+            position_m: finite_point("start.position_m", &s.start.position_m)?,
+            velocity_mps: finite_point("start.velocity_mps", &s.start.velocity_mps)?,
+        };
+        if !envelope.contains_closed(&start.position_m) {
+            return Err(MissionError::at(
+                "start.position_m",
+                Problem::OutsideEnvelope,
+            ));
+        }
+        if !dynamics.velocity_mps.contains(&start.velocity_mps) {
+            let value = start.velocity_mps.amax();
+            return Err(MissionError::at(
+                "start.velocity_mps",
+                Problem::OutOfRange {
+                    value,
+                    min: -v.speed_max_mps,
+                    max: v.speed_max_mps,
+                },
+            ));
+        }
+        let clearance = v.radius_m + v.safety_margin_m;
+        let solids = obstacles
+            .iter()
+            .flat_map(|o| o.shape.parts.iter().map(move |c| (&o.name, *c)))
+            .chain(objects.iter().map(|o| (&o.name, o.cuboid)));
+        for (name, c) in solids {
+            if c.inflated(clearance).contains(&start.position_m) {
+                return Err(MissionError::at(
+                    "start.position_m",
+                    Problem::InsideObstacle(name.clone()),
+                ));
+            }
+        }
+
+        let region = cuboid(
+            "goal",
+            &BoxSpec {
+                min: s.goal.min,
+                max: s.goal.max,
+            },
+        )?;
+        if region.intersection(&envelope).is_none() {
+            return Err(MissionError::at("goal", Problem::OutsideEnvelope));
+        }
+        let [earliest, latest] = s.goal.window_steps.unwrap_or([1, s.horizon_steps]);
+        if earliest < 1 || earliest > latest || latest > s.horizon_steps {
+            return Err(MissionError::at(
+                "goal.window_steps",
+                Problem::BadWindow {
+                    earliest,
+                    latest,
+                    horizon: s.horizon_steps,
+                },
+            ));
+        }
+
+        non_negative("objective.w_time", s.objective.w_time)?;
+        non_negative("objective.w_energy", s.objective.w_energy)?;
+        if s.objective.w_time == 0.0 && s.objective.w_energy == 0.0 {
+            return Err(MissionError::at("objective", Problem::NoObjective));
+        }
+
+        Ok(Self {
+            world,
+            envelope,
+            dynamics,
+            radius_m: v.radius_m,
+            safety_margin_m: v.safety_margin_m,
+            camera,
+            zone_specs,
+            objects,
+            obstacles,
+            start,
+            goal: Goal {
+                region,
+                earliest_step: earliest,
+                latest_step: latest,
+            },
+            weights: Weights {
+                path_error: s.objective.w_time,
+                input_fluctuation: s.objective.w_energy,
+            },
+            horizon_steps: s.horizon_steps,
+            spec,
+        })
+    }
+
+    /// The specification this mission was validated from.
+    pub fn spec(&self) -> &MissionSpec {
+        &self.spec
+    }
+
+    /// The mission's name.
+    pub fn name(&self) -> &str {
+        &self.spec.name
+    }
+
+    /// What the zones around `object` are built from.
+    pub fn zone_builder<'a>(&'a self, object: &'a ObjectOfInterest) -> ZoneBuilder<'a> {
+        ZoneBuilder {
+            object: &object.cuboid,
+            faces: &object.faces,
+            camera: &self.camera,
+            q: object.q,
+            envelope: &self.envelope,
+        }
+    }
+
+    /// Every zone around `object`, zone 1 first.
+    pub fn zones(&self, object: &ObjectOfInterest) -> Vec<Zone, MAX_ZONES> {
+        // Cannot fail: validation built these zones once already.
+        self.zone_builder(object)
+            .zones(&self.zone_specs)
+            .unwrap_or_default()
+    }
+
+    /// Zone `index` around `object`, if there is one.
+    pub fn zone(&self, object: &ObjectOfInterest, index: ZoneIndex) -> Option<Zone> {
+        let spec = self.zone_specs.get(usize::from(index.0))?;
+        self.zone_builder(object).zone(index, spec).ok()
+    }
+}
+
+fn validate_camera(c: &CameraSpec) -> Result<Camera, MissionError> {
+    in_range("camera.fov_deg", c.fov_deg, 1.0, 170.0)?;
+    non_negative("camera.d_min_m", c.d_min_m)?;
+    positive("camera.d_max_m", c.d_max_m)?;
+    if c.d_max_m <= c.d_min_m {
+        return Err(MissionError::at(
+            "camera.d_max_m",
+            Problem::OutOfRange {
+                value: c.d_max_m,
+                min: c.d_min_m,
+                max: f64::INFINITY,
+            },
+        ));
+    }
+    Ok(Camera {
+        fov_rad: c.fov_deg.to_radians(),
+        d_min_m: c.d_min_m,
+        d_max_m: c.d_max_m,
+    })
+}
+
+fn zone_specs(c: &CameraSpec, camera: &Camera) -> Result<Vec<ZoneSpec, MAX_ZONES>, MissionError> {
+    match (&c.zones, c.zone_count) {
+        (Some(_), Some(_)) => Err(MissionError::at("camera", Problem::ZonesTwice)),
+        (None, None) => Err(MissionError::at("camera", Problem::ZonesMissing)),
+        (None, Some(n)) => {
+            in_range("camera.zone_count", f64::from(n), 1.0, MAX_ZONES as f64)?;
+            quantised_specs(camera, usize::from(n)).map_err(|e| zone_error("camera.zone_count", e))
+        }
+        (Some(table), None) => {
+            if table.is_empty() {
+                return Err(MissionError::at("camera.zones", Problem::Empty));
+            }
+            for (i, z) in table.iter().enumerate() {
+                positive(format_args!("camera.zones[{i}].distance_m"), z.distance_m)?;
+                positive(format_args!("camera.zones[{i}].depth_m"), z.depth_m)?;
+                if let Some(p) = z.p_nominal {
+                    in_range(format_args!("camera.zones[{i}].p"), p, 0.0, 1.0)?;
+                }
+            }
+            Ok(table.clone())
+        }
+    }
+}
+
+fn validate_object(
+    i: usize,
+    o: &ObjectSpec,
+    world: &Cuboid,
+    camera: &Camera,
+    envelope: &Cuboid,
+    zone_specs: &[ZoneSpec],
+) -> Result<ObjectOfInterest, MissionError> {
+    let c = cuboid(
+        format_args!("objects[{i}]"),
+        &BoxSpec {
+            min: o.min,
+            max: o.max,
+        },
+    )?;
+    if !world.encloses(&c) {
+        return Err(MissionError::at(
+            format_args!("objects[{i}]"),
+            Problem::OutsideWorld,
+        ));
+    }
+    if o.faces.is_empty() {
+        return Err(MissionError::at(
+            format_args!("objects[{i}].faces"),
+            Problem::Empty,
+        ));
+    }
+    for (k, face) in o.faces.iter().enumerate() {
+        if o.faces[..k].contains(face) {
+            return Err(MissionError::at(
+                format_args!("objects[{i}].faces"),
+                Problem::DuplicateFace(*face),
+            ));
+        }
+    }
+    in_range(format_args!("objects[{i}].q"), o.q, f64::MIN_POSITIVE, 1.0)?;
+    let builder = ZoneBuilder {
+        object: &c,
+        faces: &o.faces,
+        camera,
+        q: o.q,
+        envelope,
+    };
+    // One zone at a time: a zone is large, and only whether one meets Q is kept.
+    let mut best = 0.0_f64;
+    let mut met = false;
+    for (k, spec) in zone_specs.iter().enumerate() {
+        let zone = builder
+            .zone(ZoneIndex(k as u8), spec)
+            .map_err(|e| zone_error(format_args!("objects[{i}]"), e))?;
+        met |= zone.meets_q;
+        best = best.max(zone.p_guaranteed);
+    }
+    if !met {
+        return Err(MissionError::at(
+            format_args!("objects[{i}].q"),
+            Problem::NoZoneMeetsQ { q: o.q, best },
+        ));
+    }
+    Ok(ObjectOfInterest {
+        name: o.name.clone(),
+        cuboid: c,
+        faces: o.faces.clone(),
+        q: o.q,
+    })
+}
+
+fn zone_error(field: impl core::fmt::Display, e: ZoneError) -> MissionError {
+    match e {
+        ZoneError::Capacity { limit, max } => {
+            MissionError::at(field, Problem::Capacity { limit, max })
+        }
+    }
+}
+
+fn finite(field: impl core::fmt::Display, v: f64) -> Result<f64, MissionError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(MissionError::at(field, Problem::NotFinite))
+    }
+}
+
+fn positive(field: impl core::fmt::Display, v: f64) -> Result<f64, MissionError> {
+    let v = finite(&field, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(MissionError::at(field, Problem::NotPositive(v)))
+    }
+}
+
+fn non_negative(field: impl core::fmt::Display, v: f64) -> Result<f64, MissionError> {
+    let v = finite(&field, v)?;
+    if v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(MissionError::at(field, Problem::Negative(v)))
+    }
+}
+
+fn in_range(
+    field: impl core::fmt::Display,
+    v: f64,
+    min: f64,
+    max: f64,
+) -> Result<f64, MissionError> {
+    let value = finite(&field, v)?;
+    if (min..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(MissionError::at(
+            field,
+            Problem::OutOfRange { value, min, max },
+        ))
+    }
+}
+
+fn finite_point(field: impl core::fmt::Display, p: &[f64; 3]) -> Result<Point, MissionError> {
+    if p.iter().all(|c| c.is_finite()) {
+        Ok(Vector3::from(*p))
+    } else {
+        Err(MissionError::at(field, Problem::NotFinite))
+    }
+}
+
+fn cuboid(field: impl core::fmt::Display, b: &BoxSpec) -> Result<Cuboid, MissionError> {
+    Cuboid::new(Vector3::from(b.min), Vector3::from(b.max)).map_err(|e| {
+        let problem = match e {
+            CuboidError::NotFinite => Problem::NotFinite,
+            CuboidError::Empty(axis) => Problem::EmptyBox(axis),
+        };
+        MissionError::at(field, problem)
+    })
+}

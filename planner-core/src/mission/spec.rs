@@ -1,0 +1,211 @@
+//! The mission as a person writes it: plain numbers and names, units in the field names.
+//!
+//! This is what a TOML mission file and a postcard upload hold. Nothing here is trusted:
+//! [`crate::mission::Mission::new`] validates all of it in one place.
+
+use heapless::{String, Vec};
+
+use crate::geometry::FaceDir;
+use crate::limits::{
+    MAX_FACES, MAX_NAME_BYTES, MAX_OBJECTS, MAX_OBSTACLES, MAX_OBSTACLE_PARTS, MAX_ZONES,
+};
+use crate::zones::ZoneSpec;
+
+/// A name in a mission file.
+pub type Name = String<MAX_NAME_BYTES>;
+
+#[cfg(feature = "serde")]
+mod de {
+    //! Per-field deserialisers that name the capacity they enforce.
+    use super::*;
+    use crate::mission::bounded;
+    use serde::Deserializer;
+
+    pub fn name<'de, D: Deserializer<'de>>(d: D) -> Result<Name, D::Error> {
+        bounded::string(d)
+    }
+    pub fn objects<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Vec<ObjectSpec, MAX_OBJECTS>, D::Error> {
+        bounded::vec(d, "MAX_OBJECTS")
+    }
+    pub fn obstacles<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Vec<ObstacleSpec, MAX_OBSTACLES>, D::Error> {
+        bounded::vec(d, "MAX_OBSTACLES")
+    }
+    pub fn parts<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Vec<BoxSpec, MAX_OBSTACLE_PARTS>, D::Error> {
+        bounded::vec(d, "MAX_OBSTACLE_PARTS")
+    }
+    pub fn faces<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<FaceDir, MAX_FACES>, D::Error> {
+        bounded::vec(d, "MAX_FACES")
+    }
+    pub fn zones<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Option<Vec<ZoneSpec, MAX_ZONES>>, D::Error> {
+        fn table<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<ZoneSpec, MAX_ZONES>, D::Error> {
+            bounded::vec(d, "MAX_ZONES")
+        }
+        #[derive(serde::Deserialize)]
+        #[serde(transparent)]
+        struct Table(#[serde(deserialize_with = "table")] Vec<ZoneSpec, MAX_ZONES>);
+        <Option<Table> as serde::Deserialize>::deserialize(d).map(|t| t.map(|t| t.0))
+    }
+}
+
+/// A whole mission (paper sec 5: start, goal region, horizon `T`, required `Q`, objects and
+/// obstacles; sec 6.1: the vehicle and camera).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct MissionSpec {
+    /// A short name, used for output folders.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "de::name"))]
+    pub name: Name,
+    /// Mission horizon `T`, steps of `dT`.
+    pub horizon_steps: u16,
+    /// The world box every position must stay in.
+    pub world: BoxSpec,
+    /// The vehicle model (eq `agent_dynamics` and its bounds).
+    pub vehicle: VehicleSpec,
+    /// The camera (eqs `camera_model`, `pd`) and its zones.
+    pub camera: CameraSpec,
+    /// Objects of interest to search.
+    #[cfg_attr(feature = "serde", serde(default, deserialize_with = "de::objects"))]
+    pub objects: Vec<ObjectSpec, MAX_OBJECTS>,
+    /// Obstacles to avoid.
+    #[cfg_attr(feature = "serde", serde(default, deserialize_with = "de::obstacles"))]
+    pub obstacles: Vec<ObstacleSpec, MAX_OBSTACLES>,
+    /// The initial state `x_0`.
+    pub start: StartSpec,
+    /// The goal region `G` (eqs G_1..G_3).
+    pub goal: GoalSpec,
+    /// The weights of eq `SAR_objective`.
+    pub objective: ObjectiveSpec,
+}
+
+/// An axis-aligned box by its corners, metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct BoxSpec {
+    /// Corner with the smallest coordinates `[x, y, z]`.
+    pub min: [f64; 3],
+    /// Corner with the largest coordinates `[x, y, z]`.
+    pub max: [f64; 3],
+}
+
+/// The vehicle: eq `agent_dynamics` and its bounds (paper sec 6.1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct VehicleSpec {
+    /// Mass `m`, kilograms.
+    pub mass_kg: f64,
+    /// Air-resistance coefficient `eta`, in `[0, 1)`.
+    pub drag: f64,
+    /// Sampling interval `dT`, seconds.
+    pub dt_s: f64,
+    /// Lower bound of the applied force per axis, newtons.
+    pub input_min_n: [f64; 3],
+    /// Upper bound of the applied force per axis, newtons.
+    pub input_max_n: [f64; 3],
+    /// Bound on each velocity component, metres per second.
+    pub speed_max_mps: f64,
+    /// Highest altitude the vehicle may fly at, metres.
+    pub ceiling_m: f64,
+    /// Radius of the vehicle, metres: obstacles and objects are inflated by it.
+    pub radius_m: f64,
+    /// Extra clearance kept from obstacles and objects beyond the radius, metres.
+    pub safety_margin_m: f64,
+}
+
+/// The camera: eq `camera_model` and eq `pd`, and how its zones are made (sec 5.2.1).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct CameraSpec {
+    /// Field-of-view angle `phi`, degrees.
+    pub fov_deg: f64,
+    /// Distance at and below which nothing is detected, metres.
+    pub d_min_m: f64,
+    /// Distance at and beyond which nothing is detected, metres.
+    pub d_max_m: f64,
+    /// An explicit zone table, as in the paper's evaluation (Fig. `res1_0`).
+    #[cfg_attr(feature = "serde", serde(default, deserialize_with = "de::zones"))]
+    pub zones: Option<Vec<ZoneSpec, MAX_ZONES>>,
+    /// Or: this many zones quantising eq `pd` between `d_min` and `d_max`.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub zone_count: Option<u8>,
+}
+
+/// An object of interest: a cuboid, the faces to search and the required `Q`.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct ObjectSpec {
+    /// Its name.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "de::name"))]
+    pub name: Name,
+    /// Corner with the smallest coordinates, metres.
+    pub min: [f64; 3],
+    /// Corner with the largest coordinates, metres.
+    pub max: [f64; 3],
+    /// The faces to search (`north`, `south`, `east`, `west`, `top`, `bottom`).
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "de::faces"))]
+    pub faces: Vec<FaceDir, MAX_FACES>,
+    /// Required detection probability `Q` (eq S_5).
+    pub q: f64,
+}
+
+/// An obstacle: a compound of cuboids (sec 4.3).
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct ObstacleSpec {
+    /// Its name.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "de::name"))]
+    pub name: Name,
+    /// The cuboids whose union it is.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "de::parts"))]
+    pub parts: Vec<BoxSpec, MAX_OBSTACLE_PARTS>,
+}
+
+/// The initial state `x_0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct StartSpec {
+    /// Position, metres.
+    pub position_m: [f64; 3],
+    /// Velocity, metres per second (at rest when left out).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub velocity_mps: [f64; 3],
+}
+
+/// The goal region `G` and the window `[tau, T]` it must be reached in (eqs G_1..G_3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct GoalSpec {
+    /// Corner with the smallest coordinates, metres.
+    pub min: [f64; 3],
+    /// Corner with the largest coordinates, metres.
+    pub max: [f64; 3],
+    /// `[tau, T]`, steps; the whole horizon `[1, horizon_steps]` when left out.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub window_steps: Option<[u16; 2]>,
+}
+
+/// The weights of eq `SAR_objective`: `w1 PEP + w2 IFP`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct ObjectiveSpec {
+    /// `w1`, on the path error penalty (eq `PEP`): mission time.
+    pub w_time: f64,
+    /// `w2`, on the input fluctuation penalty (eq `IFP`): energy.
+    pub w_energy: f64,
+}

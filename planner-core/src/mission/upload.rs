@@ -1,0 +1,40 @@
+//! Mission uploads: the specification as postcard bytes, validated again on arrival.
+
+use super::{Mission, MissionError, MissionSpec};
+
+/// Why an uploaded mission was refused.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum UploadError {
+    /// The bytes are not a postcard-encoded mission (or it does not fit the buffer).
+    Decode(postcard::Error),
+    /// The mission decoded but is refused.
+    Invalid(MissionError),
+}
+
+impl core::fmt::Display for UploadError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            UploadError::Decode(e) => write!(f, "not a mission upload: {e}"),
+            UploadError::Invalid(e) => write!(f, "mission refused: {e}"),
+        }
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for UploadError {}
+
+impl Mission {
+    /// Encodes the mission's specification into `buf` as postcard bytes
+    /// ([`crate::limits::MAX_MISSION_BYTES`] always suffice).
+    pub fn encode<'b>(&self, buf: &'b mut [u8]) -> Result<&'b mut [u8], UploadError> {
+        postcard::to_slice(self.spec(), buf).map_err(UploadError::Decode)
+    }
+
+    /// Decodes and validates an upload. Bytes are never trusted: the decoded specification
+    /// goes through [`Mission::new`] like a file does.
+    pub fn decode(bytes: &[u8]) -> Result<Self, UploadError> {
+        let spec: MissionSpec = postcard::from_bytes(bytes).map_err(UploadError::Decode)?;
+        Mission::new(spec).map_err(UploadError::Invalid)
+    }
+}
