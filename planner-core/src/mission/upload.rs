@@ -4,7 +4,6 @@ use super::{Mission, MissionError, MissionSpec};
 
 /// Why an uploaded mission was refused.
 #[derive(Debug, Clone, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum UploadError {
     /// The bytes are not a postcard-encoded mission (or it does not fit the buffer).
     Decode(postcard::Error),
@@ -23,6 +22,17 @@ impl core::fmt::Display for UploadError {
 
 #[cfg(feature = "std")]
 impl std::error::Error for UploadError {}
+
+// By hand: postcard's error type has no `defmt::Format` for defmt 1.
+#[cfg(feature = "defmt")]
+impl defmt::Format for UploadError {
+    fn format(&self, f: defmt::Formatter<'_>) {
+        match self {
+            UploadError::Decode(_) => defmt::write!(f, "not a mission upload (postcard)"),
+            UploadError::Invalid(e) => defmt::write!(f, "mission refused: {}", e),
+        }
+    }
+}
 
 impl Mission {
     /// Encodes the mission's specification into `buf` as postcard bytes
