@@ -14,9 +14,12 @@
 //! | 3D zone construction (sec 5.2.1) | [`zones`] |
 //! | mission specification (sec 5, 6.1) | [`mission`] |
 //! | fixed capacities | [`limits`] |
+//! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
 //!
-//! The crate is `#![no_std]` unless the `std` feature is on. Nothing here allocates: every
-//! collection is a `heapless` one whose capacity is a constant of [`limits`].
+//! The crate is `#![no_std]` unless the `std` feature is on. The model modules allocate
+//! nothing: every collection is a `heapless` one whose capacity is a constant of [`limits`].
+//! The solver modules (feature `solver`, which needs std for clarabel) allocate their storage
+//! once, when a window is built, and never after.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -27,3 +30,10 @@ pub mod geometry;
 pub mod limits;
 pub mod mission;
 pub mod zones;
+
+#[cfg(feature = "solver")]
+pub mod bnb;
+#[cfg(feature = "solver")]
+pub mod lp;
+#[cfg(feature = "solver")]
+pub mod miqp;

@@ -1,0 +1,206 @@
+//! The CPLEX LP text of MIQPs: exact text of small problems, and SCIP's optimum of a written
+//! file against our branch-and-bound when SCIP is installed.
+
+use core::fmt::Write as _;
+use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Status, StdClock};
+use planner_core::lp::{Lp, LINE_WIDTH};
+use planner_core::miqp::{Miqp, MiqpBuilder, VarId, VarSpec};
+use std::io::Write as _;
+use std::process::Command;
+
+/// min x^2 + x y + 2 y^2 - 3 x + 0.5 z
+/// s.t. x + y = 2, x - 3 z <= 1, -y + (0.1 + 0.2) z <= 0.1, 0 <= x <= 4, -1 <= y <= 2.5, z binary
+fn tiny() -> (Miqp, VarId) {
+    let mut b = MiqpBuilder::new();
+    let x = b.add_var(VarSpec::continuous(0.0, 4.0).named("x"));
+    let y = b.add_var(VarSpec::continuous(-1.0, 2.5));
+    let z = b.add_var(VarSpec::binary().named("z"));
+    b.add_quadratic_cost(x, x, 1.0);
+    b.add_quadratic_cost(x, y, 1.0);
+    b.add_quadratic_cost(y, y, 2.0);
+    b.add_linear_cost(x, -3.0);
+    b.add_linear_cost(z, 0.5);
+    b.add_le(&[(x, 1.0), (z, -3.0)], 1.0);
+    b.add_eq(&[(x, 1.0), (y, 1.0)], 2.0);
+    b.add_le(&[(y, -1.0), (z, 0.1 + 0.2)], 0.1);
+    (b.build().expect("valid"), z)
+}
+
+const TINY: &str = "\\ written by planner-core
+Minimize
+ obj: - 3 x + 0.5 z + [ 2 x ^2 + 2 x * x1 + 4 x1 ^2 ] / 2
+Subject To
+ r0: 1 x + 1 x1 = 2
+ r1: 1 x - 3 z <= 1
+ r2: - 1 x1 + 0.30000000000000004 z <= 0.1
+Bounds
+ 0 <= x <= 4
+ -1 <= x1 <= 2.5
+ 0 <= z <= 1
+Binaries
+ z
+End
+";
+
+#[test]
+fn tiny_problem_text() {
+    let (miqp, _) = tiny();
+    assert_eq!(Lp::new(&miqp).to_string(), TINY);
+
+    // The same text through std::io::Write.
+    let mut bytes = Vec::new();
+    write!(bytes, "{}", Lp::new(&miqp)).expect("write to a Vec");
+    assert_eq!(String::from_utf8(bytes).expect("utf-8"), TINY);
+}
+
+#[test]
+fn data_changes_show_in_the_text() {
+    let (mut miqp, z) = tiny();
+    miqp.fix_binary(z, true).expect("binary");
+    let x = miqp.vars().next().expect("x");
+    miqp.set_linear_cost(x, 0.0).expect("var");
+    miqp.set_bounds(x, -0.0, 1e-7).expect("continuous");
+    let text = Lp::new(&miqp).to_string();
+    assert!(text.contains("\n obj: 0.5 z + [ 2 x ^2"), "{text}");
+    assert!(text.contains("\n z = 1\n"), "{text}");
+    assert!(text.contains("\n 0 <= x <= 0.0000001\n"), "{text}");
+}
+
+#[test]
+fn degenerate_expressions_and_long_rows() {
+    let mut b = MiqpBuilder::new();
+    let vars: Vec<VarId> = (0..40)
+        .map(|i| b.add_var(VarSpec::continuous(-1.0, 1.0).named(format!("speed_{i}"))))
+        .collect();
+    b.add_le(&[(vars[3], 0.0)], 5.0); // a slot switched off by data: only a structural zero
+    b.add_eq(&vars.iter().map(|&v| (v, -1.25)).collect::<Vec<_>>(), -0.0);
+    let text = Lp::new(&b.build().expect("valid")).to_string();
+
+    assert!(text.contains("\n obj: 0 speed_0\n"), "{text}");
+    assert!(text.contains("\n r1: 0 speed_0 <= 5\n"), "{text}");
+    assert!(
+        text.contains("\n r0: - 1.25 speed_0 - 1.25 speed_1"),
+        "{text}"
+    );
+    assert!(text.contains("- 1.25 speed_39 = 0\n"), "{text}");
+    assert!(!text.contains("Binaries"), "{text}");
+    assert!(text.lines().all(|l| l.len() <= LINE_WIDTH), "{text}");
+    let r0_lines = text
+        .lines()
+        .skip_while(|l| !l.starts_with(" r0:"))
+        .take_while(|l| !l.starts_with(" r1:"))
+        .count();
+    assert!(r0_lines > 5, "{r0_lines} lines for 40 terms");
+}
+
+/// A small facility-location MIQP: open binary sites, serve demands from open sites only,
+/// quadratic congestion cost per site.
+fn facilities() -> Miqp {
+    let mut b = MiqpBuilder::new();
+    let sites = 4;
+    let demand = [1.0, 2.0, 1.5];
+    let open: Vec<VarId> = (0..sites)
+        .map(|s| b.add_var(VarSpec::binary().named(format!("open_{s}"))))
+        .collect();
+    let mut load = vec![Vec::new(); sites];
+    for (d, &amount) in demand.iter().enumerate() {
+        let flows: Vec<VarId> = (0..sites)
+            .map(|s| b.add_var(VarSpec::continuous(0.0, amount).named(format!("flow_{d}_{s}"))))
+            .collect();
+        b.add_eq(&flows.iter().map(|&f| (f, 1.0)).collect::<Vec<_>>(), amount);
+        for (s, &f) in flows.iter().enumerate() {
+            b.add_le(&[(f, 1.0), (open[s], -amount)], 0.0);
+            b.add_linear_cost(f, 0.3 * ((d + 2 * s) % 5) as f64);
+            load[s].push(f);
+        }
+    }
+    for (s, flows) in load.iter().enumerate() {
+        b.add_linear_cost(open[s], 1.0 + 0.4 * s as f64);
+        for (i, &fi) in flows.iter().enumerate() {
+            for &fj in &flows[i..] {
+                b.add_quadratic_cost(fi, fj, if fi == fj { 0.5 } else { 1.0 });
+            }
+        }
+    }
+    b.build().expect("valid")
+}
+
+/// How SCIP can be run here, if at all.
+enum Scip {
+    Binary,
+    Python,
+}
+
+fn find_scip() -> Option<Scip> {
+    let works = |cmd: &mut Command| cmd.output().is_ok_and(|o| o.status.success());
+    if works(Command::new("scip").arg("--version")) {
+        Some(Scip::Binary)
+    } else if works(Command::new("python3").args(["-c", "import pyscipopt"])) {
+        Some(Scip::Python)
+    } else {
+        None
+    }
+}
+
+/// SCIP's optimum of an LP file.
+fn scip_optimum(scip: &Scip, path: &std::path::Path) -> f64 {
+    let path = path.to_str().expect("utf-8 path");
+    let output = match scip {
+        Scip::Binary => {
+            let script = format!("read {path} optimize display solution quit");
+            Command::new("scip").args(["-c", &script]).output()
+        }
+        Scip::Python => Command::new("python3")
+            .args([
+                "-c",
+                "import sys, pyscipopt\nm = pyscipopt.Model()\nm.hideOutput()\nm.readProblem(sys.argv[1])\n\
+                 m.optimize()\nassert m.getStatus() == 'optimal', m.getStatus()\n\
+                 print('objective value:', repr(m.getObjVal()))",
+                path,
+            ])
+            .output(),
+    }
+    .expect("SCIP runs");
+    assert!(
+        output.status.success(),
+        "SCIP failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    stdout
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("objective value:"))
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no objective in SCIP's output:\n{stdout}"))
+}
+
+#[test]
+fn scip_agrees_with_branch_and_bound() {
+    let Some(scip) = find_scip() else {
+        eprintln!("skipped: SCIP not installed (neither `scip` on PATH nor python3's pyscipopt)");
+        return;
+    };
+    for (name, miqp) in [("tiny", tiny().0), ("facilities", facilities())] {
+        let path =
+            std::env::temp_dir().join(format!("planner-core-{name}-{}.lp", std::process::id()));
+        let mut text = String::new();
+        write!(text, "{}", Lp::new(&miqp)).expect("format");
+        std::fs::write(&path, text).expect("write the LP file");
+        let theirs = scip_optimum(&scip, &path);
+        std::fs::remove_file(&path).expect("remove the LP file");
+
+        let mut bnb = BranchAndBound::new(&miqp, BnbSettings::default()).expect("solver");
+        let limits = Limits {
+            rel_gap: 1e-9,
+            abs_gap: 1e-9,
+            ..Limits::default()
+        };
+        let ours = bnb.solve(None, &StdClock::new(), &limits);
+        assert_eq!(ours.status, Status::Optimal, "{name}");
+        assert!(
+            (ours.objective - theirs).abs() <= 1e-6 * theirs.abs().max(1.0),
+            "{name}: ours {} vs SCIP {theirs}",
+            ours.objective
+        );
+    }
+}
