@@ -13,7 +13,9 @@
 //! | eqs `camera_model`, `pd`, `conf` (sec 4.2) | [`camera`] |
 //! | 3D zone construction (sec 5.2.1) | [`zones`] |
 //! | mission specification (sec 5, 6.1) | [`mission`] |
+//! | reachable sets for presolve and big-M | [`reach`] |
 //! | fixed capacities | [`limits`] |
+//! | one rolling-horizon window of Program P2 (feature `solver`) | `window` |
 //! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
 //!
 //! The crate is `#![no_std]` unless the `std` feature is on. The model modules allocate
@@ -29,6 +31,7 @@ pub mod dynamics;
 pub mod geometry;
 pub mod limits;
 pub mod mission;
+pub mod reach;
 pub mod zones;
 
 #[cfg(feature = "solver")]
@@ -37,3 +40,5 @@ pub mod bnb;
 pub mod lp;
 #[cfg(feature = "solver")]
 pub mod miqp;
+#[cfg(feature = "solver")]
+pub mod window;

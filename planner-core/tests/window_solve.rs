@@ -1,0 +1,265 @@
+//! Windows solved end to end by branch-and-bound: the anchor window of DESIGN.md §7 against
+//! the optimum three independent solvers agree on, obstacle avoidance checked between
+//! samples, infeasibility reported as such, and the shifted plan as incumbent.
+
+use nalgebra::Vector3;
+use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Status, StdClock};
+use planner_core::dynamics::{Bounds3, Dynamics, State};
+use planner_core::geometry::{Cuboid, Point};
+use planner_core::window::{
+    Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
+};
+
+fn paper_dynamics() -> Dynamics {
+    Dynamics {
+        mass_kg: 3.35,
+        drag: 0.2,
+        dt_s: 1.0,
+        input_n: Bounds3 {
+            min: Vector3::new(-35.0, -35.0, -10.0),
+            max: Vector3::new(35.0, 35.0, 35.0),
+        },
+        velocity_mps: Bounds3::symmetric(15.0),
+    }
+}
+
+fn cube(c: Point, side: f64) -> Cuboid {
+    Cuboid::new(c - Point::repeat(side / 2.0), c + Point::repeat(side / 2.0)).unwrap()
+}
+
+fn envelope() -> Cuboid {
+    Cuboid::new(
+        Point::new(-500.0, -500.0, 0.0),
+        Point::new(500.0, 500.0, 100.0),
+    )
+    .unwrap()
+}
+
+const UNIT: WindowWeights = WindowWeights {
+    path_error: 1.0,
+    input_fluctuation: 1.0,
+};
+
+fn exact() -> Limits {
+    Limits {
+        deadline: None,
+        max_nodes: 200_000,
+        rel_gap: 1e-9,
+        abs_gap: 1e-6,
+    }
+}
+
+struct Anchor {
+    building: [Cuboid; 1],
+    targets: [Target; 2],
+}
+
+impl Anchor {
+    fn new() -> Self {
+        let building = Cuboid::new(Point::new(70.0, 70.0, 0.0), Point::new(130.0, 130.0, 60.0))
+            .unwrap()
+            .inflated(5.0);
+        let target = |c| Target {
+            region: cube(c, 5.4),
+            mode: TargetMode::Required,
+        };
+        Self {
+            building: [building],
+            targets: [
+                target(Point::new(100.0, 43.0, 10.0)),
+                target(Point::new(43.0, 100.0, 10.0)),
+            ],
+        }
+    }
+
+    fn inputs(&self) -> WindowInputs<'_> {
+        WindowInputs {
+            state: State::at_rest(Point::new(100.0, 40.0, 10.0)),
+            last_input_n: paper_dynamics().hover_input_n(),
+            targets: &self.targets,
+            obstacles: &self.building,
+            aim: Point::new(43.0, 100.0, 10.0),
+        }
+    }
+}
+
+/// Solves a window; returns the status, the window's cost (MIQP objective + offset) and plan.
+fn solve(
+    window: &Window,
+    inputs: &WindowInputs<'_>,
+    incumbent: Option<&[f64]>,
+) -> (Status, f64, WindowPlan) {
+    let mut bnb = BranchAndBound::new(window.miqp(), BnbSettings::default()).unwrap();
+    for (var, priority) in window.branch_priorities() {
+        bnb.set_branch_priority(var, priority).unwrap();
+    }
+    let out = bnb.solve(incumbent, &StdClock::new(), &exact()).clone();
+    let mut plan = WindowPlan::with_capacity(window.config());
+    if let Some(x) = out.solution() {
+        window.read_plan(x, &inputs.state, &mut plan);
+    }
+    (out.status, out.objective + window.objective_offset(), plan)
+}
+
+/// The plan flown by the model between samples, checked at 1000 points per step.
+fn assert_clear(plan: &WindowPlan, obstacle: &Cuboid) {
+    for w in plan.states.windows(2) {
+        for k in 0..=1000 {
+            let s = k as f64 / 1000.0;
+            let p = w[0].position_m * (1.0 - s) + w[1].position_m * s;
+            assert!(
+                !obstacle.inflated(-1e-6).contains(&p),
+                "{p:?} inside {obstacle:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn anchor_window_n10_matches_the_peers_optimum() {
+    let anchor = Anchor::new();
+    let config = WindowConfig {
+        steps: 10,
+        obstacles: 1,
+        targets: 2,
+    };
+    let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+    let inputs = anchor.inputs();
+    let stats = window.update(&inputs).unwrap();
+    assert_eq!(stats.binaries, 80);
+    assert!(stats.free_binaries < stats.binaries);
+    let (status, cost, plan) = solve(&window, &inputs, None);
+    assert_eq!(status, Status::Optimal);
+    // Gurobi 14, SCIP and DAQP agree on 23459.30 (DESIGN.md §7).
+    assert!(
+        (cost - 23459.30).abs() < 0.01 * 1.0 + 1e-6 * 23459.30,
+        "cost {cost}"
+    );
+    assert_eq!(plan.visits[0], Some(2));
+    assert!(
+        plan.visits[1].is_some_and(|t| (9..=10).contains(&t)),
+        "{:?}",
+        plan.visits
+    );
+    assert_clear(&plan, &anchor.building[0]);
+    assert!(plan.states[10].velocity_mps.norm() < 1e-6);
+}
+
+#[test]
+fn obstacle_at_full_speed_is_never_cut() {
+    // Start at full speed heading east, a wall across the way, the target behind it.
+    let wall = [Cuboid::new(Point::new(40.0, -10.0, 0.0), Point::new(50.0, 10.0, 30.0)).unwrap()];
+    let targets = [Target {
+        region: cube(Point::new(90.0, 0.0, 10.0), 5.0),
+        mode: TargetMode::Required,
+    }];
+    let inputs = WindowInputs {
+        state: State {
+            position_m: Point::new(0.0, 0.0, 10.0),
+            velocity_mps: Vector3::new(15.0, 0.0, 0.0),
+        },
+        last_input_n: paper_dynamics().hover_input_n(),
+        targets: &targets,
+        obstacles: &wall,
+        aim: Point::new(90.0, 0.0, 10.0),
+    };
+    let config = WindowConfig {
+        steps: 12,
+        obstacles: 2,
+        targets: 2,
+    };
+    let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+    window.update(&inputs).unwrap();
+    let (status, _, plan) = solve(&window, &inputs, None);
+    assert_eq!(status, Status::Optimal);
+    assert!(plan.visits[0].is_some());
+    assert_clear(&plan, &wall[0]);
+    // It really went around: some sample is beyond the wall's side or top.
+    assert!(plan
+        .states
+        .iter()
+        .any(|s| s.position_m.y.abs() >= 10.0 || s.position_m.z >= 30.0));
+}
+
+#[test]
+fn a_window_whose_every_path_is_blocked_is_infeasible() {
+    // A wall across the whole envelope between the vehicle and a required target.
+    let wall = [Cuboid::new(
+        Point::new(40.0, -600.0, -10.0),
+        Point::new(50.0, 600.0, 200.0),
+    )
+    .unwrap()];
+    let targets = [Target {
+        region: cube(Point::new(70.0, 0.0, 10.0), 5.0),
+        mode: TargetMode::Required,
+    }];
+    let inputs = WindowInputs {
+        state: State::at_rest(Point::new(30.0, 0.0, 10.0)),
+        last_input_n: paper_dynamics().hover_input_n(),
+        targets: &targets,
+        obstacles: &wall,
+        aim: Point::new(70.0, 0.0, 10.0),
+    };
+    let config = WindowConfig {
+        steps: 10,
+        obstacles: 1,
+        targets: 1,
+    };
+    let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+    window.update(&inputs).unwrap();
+    let (status, _, _) = solve(&window, &inputs, None);
+    assert_eq!(status, Status::Infeasible);
+    // A target out of reach of every step is refused before any solve.
+    let far = [Target {
+        region: cube(Point::new(400.0, 0.0, 10.0), 5.0),
+        mode: TargetMode::Required,
+    }];
+    let inputs = WindowInputs {
+        targets: &far,
+        obstacles: &[],
+        ..inputs
+    };
+    assert_eq!(
+        window.update(&inputs),
+        Err(WindowError::TargetOutOfReach(0))
+    );
+}
+
+#[test]
+fn the_shifted_plan_is_never_beaten_by_a_worse_one() {
+    let anchor = Anchor::new();
+    let config = WindowConfig {
+        steps: 10,
+        obstacles: 1,
+        targets: 2,
+    };
+    let d = paper_dynamics();
+    let mut window = Window::new(config, &d, &envelope(), UNIT).unwrap();
+    let first = anchor.inputs();
+    window.update(&first).unwrap();
+    let (_, _, mut plan) = solve(&window, &first, None);
+    // Fly the first input, then plan again from there with the shifted plan as incumbent.
+    let state = d.step(&first.state, &plan.inputs_n[0]);
+    let last = plan.inputs_n[0];
+    plan.shift(&d);
+    assert!((plan.states[0].position_m - state.position_m).norm() < 1e-6);
+    let second = WindowInputs {
+        state,
+        last_input_n: last,
+        ..first
+    };
+    window.update(&second).unwrap();
+    let mut x = vec![0.0; window.miqp().num_vars()];
+    window
+        .point_of_plan(&mut plan, &second, &mut x)
+        .expect("the shifted plan fits the window");
+    let violation = window.miqp().violation(&x);
+    assert!(violation.rows < 1e-5, "{violation:?}");
+    let shifted_cost = window.miqp().objective(&x) + window.objective_offset();
+    let (status, cost, _) = solve(&window, &second, Some(&x));
+    assert_eq!(status, Status::Optimal);
+    assert!(
+        cost <= shifted_cost + 1e-6,
+        "{cost} > shifted {shifted_cost}"
+    );
+}
