@@ -14,6 +14,7 @@
 //! | 3D zone construction (sec 5.2.1) | [`zones`] |
 //! | mission specification (sec 5, 6.1) | [`mission`] |
 //! | reachable sets for presolve and big-M | [`reach`] |
+//! | visit order of the zone cubes (open path, travel-time metric) | [`sequence`] |
 //! | fixed capacities | [`limits`] |
 //! | one rolling-horizon window of Program P2 (feature `solver`) | `window` |
 //! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
@@ -32,6 +33,7 @@ pub mod geometry;
 pub mod limits;
 pub mod mission;
 pub mod reach;
+pub mod sequence;
 pub mod zones;
 
 #[cfg(feature = "solver")]
