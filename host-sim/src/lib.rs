@@ -3,4 +3,6 @@
 //! For now it reports a mission's zones ([`zones_report`]); the simulator and the judge come
 //! with the mission-planner and iceoryx2 issues.
 
+pub mod judge;
+pub mod trajectory;
 pub mod zones_report;
