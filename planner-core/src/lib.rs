@@ -18,6 +18,7 @@
 //! | fixed capacities | [`limits`] |
 //! | one rolling-horizon window of Program P2 (feature `solver`) | `window` |
 //! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
+//! | zone choice (S_5, S_6), route, rolling horizon (feature `solver`) | `horizon` |
 //!
 //! The crate is `#![no_std]` unless the `std` feature is on. The model modules allocate
 //! nothing: every collection is a `heapless` one whose capacity is a constant of [`limits`].
@@ -38,6 +39,8 @@ pub mod zones;
 
 #[cfg(feature = "solver")]
 pub mod bnb;
+#[cfg(feature = "solver")]
+pub mod horizon;
 #[cfg(feature = "solver")]
 pub mod lp;
 #[cfg(feature = "solver")]

@@ -1,0 +1,554 @@
+//! The mission planner: zone choice, the route through the zone cubes, and the rolling
+//! horizon that flies it.
+//!
+//! The paper solves the whole mission as one MIQP (Program P2): zone selection (eqs S_5,
+//! S_6), visiting every cube of the zone (S_1..S_4), obstacles (O_1, O_2) and the goal
+//! (G_1..G_3) over the horizon `T`. Here the discrete decisions the rolling horizon cannot see
+//! far enough to make are taken first, and the rest is P2 over short windows:
+//!
+//! 1. [`plan_route`]: per object, among the zones that guarantee its `Q` (S_5) and whose
+//!    regions can be reached, the one whose visit sequence is cheapest (S_6, priced, not
+//!    assumed); then one open path through every chosen region to the goal
+//!    ([`crate::sequence`]), with the travel-time model the cost-to-go uses too.
+//! 2. [`Horizon::step`], every period: mark the targets whose region holds the vehicle as
+//!    visited (a camera trigger toward the face), load the next targets, the solids in reach
+//!    and the measured state into the window ([`crate::window`]), solve it within a time
+//!    budget ([`crate::bnb`]) starting from the shifted previous plan, and return the first
+//!    input. On a time-out it keeps the best incumbent, else the shifted previous plan, else
+//!    a braking plan; it says which. After the last target it flies to the goal and holds.
+//!
+//! No clock and no I/O: the caller passes its [`Clock`] and budget.
+
+use core::time::Duration;
+
+use nalgebra::Vector3;
+
+use crate::bnb::{BnbError, BnbSettings, BranchAndBound, Clock, Limits, Status};
+use crate::dynamics::{Dynamics, State};
+use crate::geometry::{Cuboid, FaceDir, Point};
+use crate::mission::Mission;
+use crate::sequence::{Airspace, SequenceError, SequenceProblem, TravelModel};
+use crate::window::{
+    Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
+};
+use crate::zones::ZoneIndex;
+
+/// One interior region on the route: what to visit, and which face it searches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouteTarget {
+    /// Index of the object of interest in the mission.
+    pub object: usize,
+    /// The face its cell lies on: the camera looks along the face's inward normal.
+    pub face: FaceDir,
+    /// The interior region.
+    pub region: Cuboid,
+}
+
+/// The route of a mission: the zone chosen per object and the visit order of its cubes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Route {
+    /// The zone chosen for each object, in mission order.
+    pub zones: Vec<ZoneIndex>,
+    /// Every region to visit, in visit order.
+    pub targets: Vec<RouteTarget>,
+    /// Estimated flight time from the start through every target to the goal, seconds.
+    pub estimated_time_s: f64,
+}
+
+/// Why no route could be planned.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RouteError {
+    /// No zone of this object guarantees its `Q` from regions a path can reach.
+    NoUsableZone(usize),
+    /// The sequencing refused the targets.
+    Sequence(SequenceError),
+}
+
+impl core::fmt::Display for RouteError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            RouteError::NoUsableZone(i) => write!(
+                f,
+                "object {i}: no zone guarantees Q from regions outside the inflated solids"
+            ),
+            RouteError::Sequence(e) => write!(f, "sequencing: {e:?}"),
+        }
+    }
+}
+
+impl std::error::Error for RouteError {}
+
+/// Obstacles and objects of `mission`, inflated by the vehicle radius and safety margin.
+pub fn inflated_solids(mission: &Mission) -> Vec<Cuboid> {
+    let clearance = mission.radius_m + mission.safety_margin_m;
+    mission
+        .obstacles
+        .iter()
+        .flat_map(|o| o.shape.parts.iter())
+        .copied()
+        .chain(mission.objects.iter().map(|o| o.cuboid))
+        .map(|c| c.inflated(clearance))
+        .collect()
+}
+
+/// Chooses a zone per object and orders every region of the chosen zones (see the module
+/// docs).
+pub fn plan_route(mission: &Mission) -> Result<Route, RouteError> {
+    let solids = inflated_solids(mission);
+    let airspace = Airspace::new(&solids, mission.envelope);
+    let model = TravelModel::new(&mission.dynamics);
+    let start = mission.start.position_m;
+    let sequence = |regions: &[Cuboid]| {
+        let problem = SequenceProblem::new(model, airspace, start, regions, mission.goal.region)
+            .map_err(RouteError::Sequence)?;
+        let mut cache = vec![0.0; problem.cache_len()];
+        Ok::<_, RouteError>(problem.solve_with_cache(&mut cache))
+    };
+    let mut zones = Vec::with_capacity(mission.objects.len());
+    let mut targets: Vec<RouteTarget> = Vec::new();
+    for (i, object) in mission.objects.iter().enumerate() {
+        let mut best: Option<(f64, ZoneIndex, Vec<RouteTarget>)> = None;
+        for zone in mission.zones(object).iter().filter(|z| z.meets_q) {
+            let cubes: Option<Vec<RouteTarget>> = zone
+                .cubes
+                .iter()
+                .map(|c| {
+                    let region = c.interior?;
+                    // A region wholly inside an inflated solid cannot be visited.
+                    let blocked = solids.iter().any(|s| s.encloses(&region));
+                    (!blocked).then_some(RouteTarget {
+                        object: i,
+                        face: c.face,
+                        region,
+                    })
+                })
+                .collect();
+            let Some(cubes) = cubes else { continue };
+            let regions: Vec<Cuboid> = cubes.iter().map(|c| c.region).collect();
+            let time = sequence(&regions)?.total_s;
+            if best.as_ref().is_none_or(|(t, _, _)| time < *t) {
+                best = Some((time, zone.index, cubes));
+            }
+        }
+        let (_, zone, cubes) = best.ok_or(RouteError::NoUsableZone(i))?;
+        zones.push(zone);
+        targets.extend(cubes);
+    }
+    let regions: Vec<Cuboid> = targets.iter().map(|t| t.region).collect();
+    let order = sequence(&regions)?;
+    Ok(Route {
+        zones,
+        targets: order.order.iter().map(|id| targets[id.index()]).collect(),
+        estimated_time_s: order.total_s,
+    })
+}
+
+/// How the rolling horizon is run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HorizonSettings {
+    /// Window steps and slots.
+    pub window: WindowConfig,
+    /// Branch-and-bound settings.
+    pub bnb: BnbSettings,
+    /// Relative gap at which a window counts as solved.
+    pub rel_gap: f64,
+    /// Node limit per window.
+    pub max_nodes: u64,
+    /// Cost-to-go of leaving a window target unvisited (in units of the objective). Large,
+    /// so a window visits every target it can reach.
+    pub skip_cost: f64,
+    /// The smallest weight on the path error toward the aim point. The paper's P2 is driven
+    /// to the goal by G_3 within `T`; a short window has no such pull, so with `w1 = 0` it
+    /// would hover. This floor is the cost-to-go of distance still to fly.
+    pub min_path_weight: f64,
+}
+
+impl Default for HorizonSettings {
+    fn default() -> Self {
+        Self {
+            window: WindowConfig {
+                steps: 10,
+                obstacles: 3,
+                targets: 2,
+            },
+            bnb: BnbSettings::default(),
+            rel_gap: 1e-3,
+            max_nodes: 20_000,
+            skip_cost: 1e5,
+            min_path_weight: 0.05,
+        }
+    }
+}
+
+/// Where the input of a period came from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PlanSource {
+    /// The window was solved within its gap.
+    Optimal,
+    /// The budget ran out; the best incumbent found (gap left open).
+    Incumbent {
+        /// Relative gap to the best bound.
+        gap: f64,
+    },
+    /// No incumbent: the previous window's plan, shifted by one step.
+    Shifted,
+    /// No plan at all: braking to a hold.
+    Braking,
+}
+
+/// A camera trigger: the vehicle is inside a target's region.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Trigger {
+    /// Index of the target on the route.
+    pub target: usize,
+    /// The object searched.
+    pub object: usize,
+    /// The face searched: look along its inward normal.
+    pub face: FaceDir,
+}
+
+/// What one period did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepReport {
+    /// Where the input came from.
+    pub source: PlanSource,
+    /// Branch-and-bound nodes.
+    pub nodes: u64,
+    /// QP solves.
+    pub qp_solves: u64,
+    /// Solve time by the caller's clock.
+    pub solve_time: Duration,
+    /// Binaries left after presolve.
+    pub free_binaries: usize,
+    /// True when the window was refused before the solve (out of reach, blocked, NaN).
+    pub window_error: bool,
+}
+
+/// Why the horizon could not be set up.
+#[derive(Debug)]
+pub enum HorizonError {
+    /// The window structure.
+    Window(WindowError),
+    /// The solver.
+    Solver(BnbError),
+}
+
+impl core::fmt::Display for HorizonError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            HorizonError::Window(e) => write!(f, "window: {e}"),
+            HorizonError::Solver(e) => write!(f, "solver: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for HorizonError {}
+
+/// The rolling-horizon controller of one mission. All storage is made by [`Horizon::new`].
+pub struct Horizon {
+    settings: HorizonSettings,
+    dynamics: Dynamics,
+    route: Route,
+    goal: Cuboid,
+    solids: Vec<Cuboid>,
+    window: Window,
+    bnb: BranchAndBound,
+    visited: Vec<bool>,
+    /// The plan being flown (after a step: the one whose first input was returned).
+    plan: WindowPlan,
+    has_plan: bool,
+    /// Work buffers: the window's targets and obstacles, the incumbent vector, triggers.
+    targets: Vec<Target>,
+    obstacles: Vec<Cuboid>,
+    incumbent: Vec<f64>,
+    triggers: Vec<Trigger>,
+    last_input_n: Vector3<f64>,
+}
+
+impl Horizon {
+    /// Builds the window and its solver for `mission` along `route`.
+    pub fn new(
+        mission: &Mission,
+        route: Route,
+        settings: HorizonSettings,
+    ) -> Result<Self, HorizonError> {
+        let weights = WindowWeights {
+            path_error: mission.weights.path_error.max(settings.min_path_weight),
+            input_fluctuation: mission.weights.input_fluctuation,
+        };
+        let mut window = Window::new(
+            settings.window,
+            &mission.dynamics,
+            &mission.envelope,
+            weights,
+        )
+        .map_err(HorizonError::Window)?;
+        // Any data fits the structure: load a hold at the start to build the solver on.
+        let hold = WindowInputs {
+            state: State::at_rest(mission.start.position_m),
+            last_input_n: mission.dynamics.hover_input_n(),
+            targets: &[],
+            obstacles: &[],
+            aim: mission.start.position_m,
+        };
+        window.update(&hold).map_err(HorizonError::Window)?;
+        let mut bnb =
+            BranchAndBound::new(window.miqp(), settings.bnb).map_err(HorizonError::Solver)?;
+        for (var, priority) in window.branch_priorities() {
+            bnb.set_branch_priority(var, priority)
+                .map_err(HorizonError::Solver)?;
+        }
+        let n_targets = route.targets.len();
+        Ok(Self {
+            settings,
+            dynamics: mission.dynamics,
+            goal: mission.goal.region,
+            solids: inflated_solids(mission),
+            incumbent: vec![0.0; window.miqp().num_vars()],
+            plan: WindowPlan::with_capacity(settings.window),
+            has_plan: false,
+            window,
+            bnb,
+            visited: vec![false; n_targets],
+            targets: Vec::with_capacity(settings.window.targets),
+            obstacles: Vec::with_capacity(settings.window.obstacles),
+            triggers: Vec::with_capacity(n_targets),
+            last_input_n: mission.dynamics.hover_input_n(),
+            route,
+        })
+    }
+
+    /// The route being flown.
+    pub fn route(&self) -> &Route {
+        &self.route
+    }
+
+    /// How many targets have been visited.
+    pub fn visited(&self) -> usize {
+        self.visited.iter().filter(|&&v| v).count()
+    }
+
+    /// True when every target has been visited.
+    pub fn is_searched(&self) -> bool {
+        self.visited.iter().all(|&v| v)
+    }
+
+    /// The plan of the last period (states from the measured one).
+    pub fn plan(&self) -> &WindowPlan {
+        &self.plan
+    }
+
+    /// The camera triggers of the last period.
+    pub fn triggers(&self) -> &[Trigger] {
+        &self.triggers
+    }
+
+    /// One period: from the measured `state`, the input to apply now. The solve stops at
+    /// `clock.now() + budget`.
+    pub fn step(
+        &mut self,
+        state: &State,
+        clock: &impl Clock,
+        budget: Duration,
+    ) -> (Vector3<f64>, StepReport) {
+        let start = clock.now();
+        self.mark_visited(state);
+        self.load_targets(state);
+        self.load_obstacles(state);
+        let aim = self
+            .targets
+            .last()
+            .map_or(self.goal.center(), |t| t.region.center());
+        // Moved out for the period (no allocation) so the solve can borrow `self`.
+        let mut targets = core::mem::take(&mut self.targets);
+        let obstacles = core::mem::take(&mut self.obstacles);
+        let mut updated = self.window.update(&WindowInputs {
+            state: *state,
+            last_input_n: self.last_input_n,
+            targets: &targets,
+            obstacles: &obstacles,
+            aim,
+        });
+        if let Err(WindowError::TargetOutOfReach(_)) = updated {
+            // The goal (or a target) out of this window's reach: fly toward it instead.
+            for t in &mut targets {
+                t.mode = TargetMode::Optional {
+                    skip_cost: self.settings.skip_cost,
+                };
+            }
+            updated = self.window.update(&WindowInputs {
+                state: *state,
+                last_input_n: self.last_input_n,
+                targets: &targets,
+                obstacles: &obstacles,
+                aim,
+            });
+        }
+        let inputs = WindowInputs {
+            state: *state,
+            last_input_n: self.last_input_n,
+            targets: &targets,
+            obstacles: &obstacles,
+            aim,
+        };
+        let mut report = StepReport {
+            source: PlanSource::Braking,
+            nodes: 0,
+            qp_solves: 0,
+            solve_time: Duration::ZERO,
+            free_binaries: 0,
+            window_error: updated.is_err(),
+        };
+        // The previous plan moved on by one step: the incumbent, and the fallback.
+        if self.has_plan {
+            self.plan.shift(&self.dynamics);
+        }
+        let solved = match updated {
+            Ok(stats) => {
+                report.free_binaries = stats.free_binaries;
+                self.solve(&inputs, clock, start + budget, &mut report)
+            }
+            Err(_) => false,
+        };
+        if !solved {
+            if self.has_plan {
+                report.source = PlanSource::Shifted;
+            } else {
+                self.brake(state);
+            }
+        }
+        self.targets = targets;
+        self.obstacles = obstacles;
+        report.solve_time = clock.now().saturating_sub(start);
+        let u = self.plan.inputs_n[0];
+        self.last_input_n = u;
+        (u, report)
+    }
+
+    /// Solves the loaded window from the shifted previous plan; on success `plan` holds the
+    /// window's plan.
+    fn solve(
+        &mut self,
+        inputs: &WindowInputs<'_>,
+        clock: &impl Clock,
+        deadline: Duration,
+        report: &mut StepReport,
+    ) -> bool {
+        if self.bnb.update_data(self.window.miqp()).is_err() {
+            return false;
+        }
+        let incumbent = if self.has_plan {
+            self.window
+                .point_of_plan(&mut self.plan, inputs, &mut self.incumbent)
+                .map(|()| self.incumbent.as_slice())
+        } else {
+            None
+        };
+        let limits = Limits {
+            deadline: Some(deadline),
+            max_nodes: self.settings.max_nodes,
+            rel_gap: self.settings.rel_gap,
+            abs_gap: 1e-6,
+        };
+        let out = self.bnb.solve(incumbent, clock, &limits);
+        report.nodes = out.nodes;
+        report.qp_solves = out.qp_solves;
+        report.source = match out.status {
+            Status::Optimal => PlanSource::Optimal,
+            Status::Feasible { gap } | Status::StoppedWithIncumbent { gap, .. } => {
+                PlanSource::Incumbent { gap }
+            }
+            Status::Infeasible | Status::Unknown | Status::StoppedWithoutIncumbent { .. } => {
+                return false;
+            }
+        };
+        let Some(x) = out.solution() else {
+            return false;
+        };
+        self.window.read_plan(x, &inputs.state, &mut self.plan);
+        self.has_plan = true;
+        true
+    }
+
+    /// Marks every unvisited target whose region holds the vehicle, and records a trigger.
+    fn mark_visited(&mut self, state: &State) {
+        self.triggers.clear();
+        let p = state.position_m;
+        for (i, t) in self.route.targets.iter().enumerate() {
+            // A small tolerance: the solver puts the plan on the region's boundary.
+            if !self.visited[i] && t.region.inflated(1e-6).contains_closed(&p) {
+                self.visited[i] = true;
+                self.triggers.push(Trigger {
+                    target: i,
+                    object: t.object,
+                    face: t.face,
+                });
+            }
+        }
+    }
+
+    /// The next unvisited targets in route order, or the goal once all are visited.
+    fn load_targets(&mut self, _state: &State) {
+        self.targets.clear();
+        let slots = self.settings.window.targets;
+        let next = self
+            .route
+            .targets
+            .iter()
+            .zip(&self.visited)
+            .filter(|(_, &v)| !v)
+            .map(|(t, _)| Target {
+                region: t.region,
+                mode: TargetMode::Optional {
+                    skip_cost: self.settings.skip_cost,
+                },
+            })
+            .take(slots);
+        self.targets.extend(next);
+        if self.targets.len() < slots && self.visited.iter().all(|&v| v) {
+            self.targets.push(Target {
+                region: self.goal,
+                mode: TargetMode::Terminal,
+            });
+        }
+    }
+
+    /// The inflated solids the window can reach, nearest first.
+    fn load_obstacles(&mut self, state: &State) {
+        self.obstacles.clear();
+        let d = &self.dynamics;
+        let reach_m =
+            self.settings.window.steps as f64 * d.dt_s * d.velocity_mps.max.amax() * 3f64.sqrt();
+        let p = state.position_m;
+        for s in &self.solids {
+            if s.distance(&p) <= reach_m && self.obstacles.len() < self.obstacles.capacity() {
+                self.obstacles.push(*s);
+            }
+        }
+        self.obstacles
+            .sort_by(|a, b| a.distance(&p).total_cmp(&b.distance(&p)));
+    }
+
+    /// A plan that brakes to rest as hard as the bounds allow, then holds.
+    fn brake(&mut self, state: &State) {
+        let d = self.dynamics;
+        let mut x = *state;
+        self.plan.states[0] = x;
+        for t in 0..self.plan.inputs_n.len() {
+            // v' = (1 - eta) v + dT/m (u - u_g) = 0
+            let wanted =
+                d.gravity_force_n() - x.velocity_mps * (d.mass_kg * (1.0 - d.drag) / d.dt_s);
+            let u = d.input_n.clamp(&wanted);
+            self.plan.inputs_n[t] = u;
+            x = d.step(&x, &u);
+            self.plan.states[t + 1] = x;
+        }
+        self.plan.visits.iter_mut().for_each(|v| *v = None);
+        self.has_plan = false;
+    }
+}
+
+/// The look direction for a face: along its inward normal.
+pub fn look_direction(face: FaceDir) -> Point {
+    -face.normal()
+}
