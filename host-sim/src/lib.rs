@@ -4,5 +4,7 @@
 //! with the mission-planner and iceoryx2 issues.
 
 pub mod judge;
+pub mod nominal;
+pub mod plots;
 pub mod trajectory;
 pub mod zones_report;

@@ -3,8 +3,12 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use std::time::Duration;
+
 use clap::{Parser, Subcommand};
+use host_sim::nominal::{fly, FlightSettings, Report};
 use host_sim::zones_report::ZonesReport;
+use indicatif::{ProgressBar, ProgressStyle};
 use planner_core::mission::Mission;
 
 #[derive(Parser)]
@@ -28,18 +32,77 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Fly a mission on the nominal model (no IPC) with the rolling-horizon planner, judge it
+    /// and write report.json, trajectory.csv and plots.
+    Plan {
+        /// The mission file (TOML).
+        mission: PathBuf,
+        /// Output folder (default: out/<mission name>/).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Solve budget per window, milliseconds (default: one period dT).
+        #[arg(long)]
+        budget_ms: Option<u64>,
+        /// Window length N, steps.
+        #[arg(long, default_value_t = 10)]
+        window_steps: usize,
+        /// Targets a window looks ahead to.
+        #[arg(long, default_value_t = 2)]
+        window_targets: usize,
+        /// Steps flown at most (default: the mission horizon T).
+        #[arg(long)]
+        max_steps: Option<usize>,
+    },
+}
+
+fn load(path: &PathBuf) -> Result<Mission, ExitCode> {
+    Mission::load(path).map_err(|e| {
+        eprintln!("host-sim: {}: {e}", path.display());
+        ExitCode::from(2)
+    })
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Zones { mission, json } => {
-            let mission = match Mission::load(&mission) {
+        Command::Plan {
+            mission,
+            out,
+            budget_ms,
+            window_steps,
+            window_targets,
+            max_steps,
+        } => {
+            let mission = match load(&mission) {
                 Ok(m) => m,
-                Err(e) => {
-                    eprintln!("host-sim: {}: {e}", mission.display());
-                    return ExitCode::from(2);
+                Err(code) => return code,
+            };
+            let mut settings = FlightSettings::for_mission(&mission);
+            settings.horizon.window.steps = window_steps;
+            settings.horizon.window.targets = window_targets;
+            if let Some(ms) = budget_ms {
+                settings.budget = Duration::from_millis(ms);
+            }
+            if let Some(steps) = max_steps {
+                settings.max_steps = steps;
+            }
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
+            match plan(&mission, &settings, &out) {
+                Ok(report) => {
+                    print!("{}", report.summary());
+                    println!("  written to {}", out.display());
+                    ExitCode::SUCCESS
                 }
+                Err(e) => {
+                    eprintln!("host-sim: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Command::Zones { mission, json } => {
+            let mission = match load(&mission) {
+                Ok(m) => m,
+                Err(code) => return code,
             };
             let report = ZonesReport::new(&mission);
             if json {
@@ -56,4 +119,35 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
     }
+}
+
+/// Flies, judges and writes the outputs of `host-sim plan`.
+fn plan(
+    mission: &Mission,
+    settings: &FlightSettings,
+    out: &std::path::Path,
+) -> Result<Report, Box<dyn std::error::Error>> {
+    std::fs::create_dir_all(out)?;
+    let bar = ProgressBar::new(settings.max_steps as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] step {pos}/{len} {msg}")?
+            .progress_chars("=> "),
+    );
+    let flight = fly(mission, settings, |k, visited, total| {
+        bar.set_position(k as u64);
+        bar.set_message(format!("cubes {visited}/{total}"));
+    })?;
+    bar.finish_and_clear();
+    let report = Report::new(mission, &flight);
+    std::fs::write(
+        out.join("report.json"),
+        serde_json::to_string_pretty(&report)?,
+    )?;
+    flight
+        .trajectory
+        .write_csv(std::io::BufWriter::new(std::fs::File::create(
+            out.join("trajectory.csv"),
+        )?))?;
+    host_sim::plots::write_plots(out, mission, &flight.route.zones, &flight.trajectory)?;
+    Ok(report)
 }

@@ -1,0 +1,308 @@
+//! `host-sim plan`: a mission flown on the nominal model, no IPC.
+//!
+//! Each period the rolling horizon of planner-core plans from the true state and the vehicle
+//! moves by eq `agent_dynamics` under the returned input, exactly. What the planner reports
+//! is kept for the planning statistics only; the verdict is the judge's, from the samples.
+
+use std::time::Duration;
+
+use planner_core::bnb::StdClock;
+use planner_core::horizon::{
+    look_direction, plan_route, Horizon, HorizonError, HorizonSettings, PlanSource, Route,
+    RouteError, StepReport,
+};
+use planner_core::mission::Mission;
+use serde::Serialize;
+
+use crate::judge::{judge, Verdict};
+use crate::trajectory::{CameraShot, Sample, Trajectory};
+
+/// How a nominal flight is run.
+#[derive(Debug, Clone, Copy)]
+pub struct FlightSettings {
+    /// The rolling horizon's settings.
+    pub horizon: HorizonSettings,
+    /// Solve budget per period.
+    pub budget: Duration,
+    /// Steps flown at most (the mission horizon `T` by default).
+    pub max_steps: usize,
+}
+
+impl FlightSettings {
+    /// The defaults for `mission`: a budget of one period, at most the mission horizon.
+    pub fn for_mission(mission: &Mission) -> Self {
+        Self {
+            horizon: HorizonSettings::default(),
+            budget: Duration::from_secs_f64(mission.dynamics.dt_s),
+            max_steps: usize::from(mission.horizon_steps),
+        }
+    }
+}
+
+/// Why a flight could not start.
+#[derive(Debug)]
+pub enum FlightError {
+    /// No route (no usable zone, or sequencing refused).
+    Route(RouteError),
+    /// The planner could not be built.
+    Horizon(HorizonError),
+}
+
+impl std::fmt::Display for FlightError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FlightError::Route(e) => write!(f, "no route: {e}"),
+            FlightError::Horizon(e) => write!(f, "planner: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for FlightError {}
+
+/// A flown mission: the samples, the planner's per-period reports and the route.
+pub struct Flight {
+    /// Every sample, one per period.
+    pub trajectory: Trajectory,
+    /// The planner's report of each period.
+    pub periods: Vec<StepReport>,
+    /// The route flown.
+    pub route: Route,
+}
+
+/// Flies `mission`, calling `progress` after each period with (steps flown, visited, total).
+pub fn fly(
+    mission: &Mission,
+    settings: &FlightSettings,
+    mut progress: impl FnMut(usize, usize, usize),
+) -> Result<Flight, FlightError> {
+    let route = plan_route(mission).map_err(FlightError::Route)?;
+    let mut horizon =
+        Horizon::new(mission, route.clone(), settings.horizon).map_err(FlightError::Horizon)?;
+    let d = mission.dynamics;
+    let clock = StdClock::new();
+    let mut state = mission.start;
+    let mut samples = Vec::with_capacity(settings.max_steps + 1);
+    let mut periods = Vec::with_capacity(settings.max_steps);
+    let mut heading = 0.0;
+    for k in 0..=settings.max_steps {
+        let (u, report) = horizon.step(&state, &clock, settings.budget);
+        let shot = horizon
+            .triggers()
+            .first()
+            .map(|t| CameraShot::facing(t.face));
+        // The camera is turned toward the next face to search (a yaw gimbal for side faces).
+        let next_face = horizon
+            .route()
+            .targets
+            .get(horizon.visited())
+            .map(|t| t.face);
+        if let Some(yaw) = shot.and_then(|s| s.yaw_rad()).or_else(|| {
+            next_face.and_then(|f| {
+                let l = look_direction(f);
+                (l.x != 0.0 || l.y != 0.0).then(|| l.y.atan2(l.x))
+            })
+        }) {
+            heading = yaw;
+        }
+        samples.push(Sample {
+            time_s: k as f64 * d.dt_s,
+            position_m: state.position_m.into(),
+            velocity_mps: state.velocity_mps.into(),
+            input_n: u.into(),
+            heading_rad: heading,
+            camera: shot,
+        });
+        periods.push(report);
+        progress(k, horizon.visited(), horizon.route().targets.len());
+        let done = horizon.is_searched()
+            && mission.goal.region.contains_closed(&state.position_m)
+            && state.velocity_mps.norm() < 1e-3;
+        if done || k == settings.max_steps {
+            break;
+        }
+        state = d.step(&state, &u);
+    }
+    Ok(Flight {
+        trajectory: Trajectory::new(samples),
+        periods,
+        route,
+    })
+}
+
+/// The figures of `report.json`.
+#[derive(Debug, Serialize)]
+pub struct Report {
+    /// The mission's name.
+    pub mission: String,
+    /// The judge's verdict on the flown samples.
+    pub verdict: Verdict,
+    /// The zone flown per object, with what it guarantees.
+    pub zones: Vec<ZoneChoice>,
+    /// Cubes visited (by the judge's footprints, per the planner's triggers) of total.
+    pub cubes_visited: usize,
+    /// Cubes on the route.
+    pub cubes_total: usize,
+    /// The route's estimated time, seconds.
+    pub estimated_time_s: f64,
+    /// Planning figures.
+    pub planning: Planning,
+}
+
+/// The zone chosen for one object.
+#[derive(Debug, Serialize)]
+pub struct ZoneChoice {
+    /// The object's name.
+    pub object: String,
+    /// 1-based zone number.
+    pub zone: usize,
+    /// The detection probability the zone guarantees.
+    pub p_detect: f64,
+    /// Its cubes.
+    pub cubes: usize,
+}
+
+/// Per-window solve figures.
+#[derive(Debug, Serialize)]
+pub struct Planning {
+    /// Windows solved.
+    pub windows: usize,
+    /// Solve time per window, milliseconds.
+    pub window_ms: Quantiles,
+    /// Nodes per window.
+    pub nodes: Quantiles,
+    /// Periods whose input did not come from a window solved to its gap.
+    pub fallbacks: Fallbacks,
+}
+
+/// Median, 99th percentile and maximum.
+#[derive(Debug, Serialize)]
+pub struct Quantiles {
+    /// Median.
+    pub median: f64,
+    /// 99th percentile (nearest rank).
+    pub p99: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl Quantiles {
+    /// The quantiles of `values` (zeros when empty).
+    pub fn of(mut values: Vec<f64>) -> Self {
+        if values.is_empty() {
+            return Self {
+                median: 0.0,
+                p99: 0.0,
+                max: 0.0,
+            };
+        }
+        values.sort_by(f64::total_cmp);
+        let rank =
+            |q: f64| values[((q * values.len() as f64).ceil() as usize).clamp(1, values.len()) - 1];
+        Self {
+            median: rank(0.5),
+            p99: rank(0.99),
+            max: values[values.len() - 1],
+        }
+    }
+}
+
+/// How often each fallback was taken.
+#[derive(Debug, Serialize)]
+pub struct Fallbacks {
+    /// The budget ran out; an incumbent was used.
+    pub incumbent: usize,
+    /// The shifted previous plan was used.
+    pub shifted: usize,
+    /// A braking plan was used.
+    pub braking: usize,
+    /// Windows refused before the solve (out of reach, blocked).
+    pub window_errors: usize,
+}
+
+impl Report {
+    /// The report of a flight.
+    pub fn new(mission: &Mission, flight: &Flight) -> Self {
+        let verdict = judge(mission, &flight.trajectory);
+        let zones = mission
+            .objects
+            .iter()
+            .zip(&flight.route.zones)
+            .map(|(o, &z)| {
+                let zone = mission.zone(o, z);
+                ZoneChoice {
+                    object: o.name.as_str().to_owned(),
+                    zone: usize::from(z.0) + 1,
+                    p_detect: zone.as_ref().map_or(0.0, |z| z.p_guaranteed),
+                    cubes: zone.map_or(0, |z| z.cubes.len()),
+                }
+            })
+            .collect();
+        let p = &flight.periods;
+        let count = |f: fn(&PlanSource) -> bool| p.iter().filter(|r| f(&r.source)).count();
+        Self {
+            mission: mission.name().to_owned(),
+            cubes_visited: flight
+                .trajectory
+                .samples
+                .iter()
+                .filter(|s| s.camera.is_some())
+                .count(),
+            cubes_total: flight.route.targets.len(),
+            estimated_time_s: flight.route.estimated_time_s,
+            zones,
+            planning: Planning {
+                windows: p.len(),
+                window_ms: Quantiles::of(
+                    p.iter().map(|r| r.solve_time.as_secs_f64() * 1e3).collect(),
+                ),
+                nodes: Quantiles::of(p.iter().map(|r| r.nodes as f64).collect()),
+                fallbacks: Fallbacks {
+                    incumbent: count(|s| matches!(s, PlanSource::Incumbent { .. })),
+                    shifted: count(|s| matches!(s, PlanSource::Shifted)),
+                    braking: count(|s| matches!(s, PlanSource::Braking)),
+                    window_errors: p.iter().filter(|r| r.window_error).count(),
+                },
+            },
+            verdict,
+        }
+    }
+
+    /// A few lines for a person.
+    pub fn summary(&self) -> String {
+        let v = &self.verdict;
+        let zones: Vec<String> = self
+            .zones
+            .iter()
+            .map(|z| {
+                format!(
+                    "{} zone {} (p_d >= {:.3}, {} cubes)",
+                    z.object, z.zone, z.p_detect, z.cubes
+                )
+            })
+            .collect();
+        format!(
+            "mission {}: {}\n  zones: {}\n  cubes visited {}/{}, all faces searched: {}, min p_d: {}\n  \
+             collisions: {}, goal reached at step: {}, mission time {:.0} s, IFP {:.1}\n  \
+             planning: {} windows, {:.1} / {:.1} / {:.1} ms (median / p99 / max), fallbacks: \
+             {} incumbent, {} shifted, {} braking\n",
+            self.mission,
+            if v.passed { "PASSED" } else { "FAILED" },
+            zones.join("; "),
+            self.cubes_visited,
+            self.cubes_total,
+            v.all_faces_searched,
+            v.min_p_detect.map_or("-".to_owned(), |p| format!("{p:.3}")),
+            v.collisions,
+            v.goal_reached_step.map_or("never".to_owned(), |s| s.to_string()),
+            v.mission_time_s,
+            v.energy_ifp_n2,
+            self.planning.windows,
+            self.planning.window_ms.median,
+            self.planning.window_ms.p99,
+            self.planning.window_ms.max,
+            self.planning.fallbacks.incumbent,
+            self.planning.fallbacks.shifted,
+            self.planning.fallbacks.braking,
+        )
+    }
+}
