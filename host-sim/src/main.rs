@@ -49,7 +49,7 @@ enum Command {
         /// Targets a window looks ahead to.
         #[arg(long, default_value_t = 2)]
         window_targets: usize,
-        /// Steps flown at most (default: the mission horizon T).
+        /// Steps flown at most (default: twice the mission horizon T).
         #[arg(long)]
         max_steps: Option<usize>,
     },

@@ -24,17 +24,19 @@ pub struct FlightSettings {
     pub horizon: HorizonSettings,
     /// Solve budget per period.
     pub budget: Duration,
-    /// Steps flown at most (the mission horizon `T` by default).
+    /// Steps flown at most.
     pub max_steps: usize,
 }
 
 impl FlightSettings {
-    /// The defaults for `mission`: a budget of one period, at most the mission horizon.
+    /// The defaults for `mission`: a budget of one period; at most twice the mission horizon,
+    /// so a mission that overruns `T` is still flown to its end and the verdict says by how
+    /// much.
     pub fn for_mission(mission: &Mission) -> Self {
         Self {
             horizon: HorizonSettings::default(),
             budget: Duration::from_secs_f64(mission.dynamics.dt_s),
-            max_steps: usize::from(mission.horizon_steps),
+            max_steps: 2 * usize::from(mission.horizon_steps),
         }
     }
 }
@@ -280,9 +282,14 @@ impl Report {
                 )
             })
             .collect();
+        let held = v
+            .goal
+            .held_from_step
+            .map_or("never".to_owned(), |s| s.to_string());
         format!(
             "mission {}: {}\n  zones: {}\n  cubes visited {}/{}, all faces searched: {}, min p_d: {}\n  \
-             collisions: {}, goal reached at step: {}, mission time {:.0} s, IFP {:.1}\n  \
+             collisions: {}, in the goal from step {} (first entered at {}; window [{}, {}]), \
+             mission time {:.0} s, IFP {:.1}\n  \
              planning: {} windows, {:.1} / {:.1} / {:.1} ms (median / p99 / max), fallbacks: \
              {} incumbent, {} shifted, {} braking\n",
             self.mission,
@@ -293,7 +300,10 @@ impl Report {
             v.all_faces_searched,
             v.min_p_detect.map_or("-".to_owned(), |p| format!("{p:.3}")),
             v.collisions,
+            held,
             v.goal_reached_step.map_or("never".to_owned(), |s| s.to_string()),
+            v.goal.earliest_step,
+            v.goal.latest_step,
             v.mission_time_s,
             v.energy_ifp_n2,
             self.planning.windows,
