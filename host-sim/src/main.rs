@@ -46,6 +46,10 @@ enum Command {
         /// Window length N, steps.
         #[arg(long, default_value_t = 10)]
         window_steps: usize,
+        /// Node limit per window (with a generous --budget-ms this makes a flight the same on
+        /// any machine).
+        #[arg(long)]
+        max_nodes: Option<u64>,
         /// Targets a window looks ahead to.
         #[arg(long, default_value_t = 2)]
         window_targets: usize,
@@ -71,6 +75,7 @@ fn main() -> ExitCode {
             budget_ms,
             window_steps,
             window_targets,
+            max_nodes,
             max_steps,
         } => {
             let mission = match load(&mission) {
@@ -80,6 +85,9 @@ fn main() -> ExitCode {
             let mut settings = FlightSettings::for_mission(&mission);
             settings.horizon.window.steps = window_steps;
             settings.horizon.window.targets = window_targets;
+            if let Some(nodes) = max_nodes {
+                settings.horizon.max_nodes = nodes;
+            }
             if let Some(ms) = budget_ms {
                 settings.budget = Duration::from_millis(ms);
             }
