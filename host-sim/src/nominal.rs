@@ -219,6 +219,8 @@ pub struct Fallbacks {
     pub braking: usize,
     /// Windows refused before the solve (out of reach, blocked).
     pub window_errors: usize,
+    /// Periods in which a solid in reach did not fit the window's obstacle slots.
+    pub solids_left_out: usize,
 }
 
 impl Report {
@@ -263,6 +265,7 @@ impl Report {
                     shifted: count(|s| matches!(s, PlanSource::Shifted)),
                     braking: count(|s| matches!(s, PlanSource::Braking)),
                     window_errors: p.iter().filter(|r| r.window_error).count(),
+                    solids_left_out: p.iter().filter(|r| r.solids_left_out > 0).count(),
                 },
             },
             verdict,

@@ -222,6 +222,9 @@ pub struct StepReport {
     pub free_binaries: usize,
     /// True when the window was refused before the solve (out of reach, blocked, NaN).
     pub window_error: bool,
+    /// Solids in reach that did not fit the window's obstacle slots (the farthest are
+    /// left out; a mission should never see this above zero).
+    pub solids_left_out: usize,
 }
 
 /// Why the horizon could not be set up.
@@ -250,6 +253,8 @@ pub struct Horizon {
     dynamics: Dynamics,
     route: Route,
     goal: Cuboid,
+    envelope: Cuboid,
+    model: TravelModel,
     solids: Vec<Cuboid>,
     window: Window,
     bnb: BranchAndBound,
@@ -262,6 +267,8 @@ pub struct Horizon {
     obstacles: Vec<Cuboid>,
     incumbent: Vec<f64>,
     triggers: Vec<Trigger>,
+    /// Indices into `solids`, sorted by distance each period.
+    by_distance: Vec<usize>,
     last_input_n: Vector3<f64>,
 }
 
@@ -299,11 +306,15 @@ impl Horizon {
                 .map_err(HorizonError::Solver)?;
         }
         let n_targets = route.targets.len();
+        let solids = inflated_solids(mission);
         Ok(Self {
+            by_distance: (0..solids.len()).collect(),
             settings,
             dynamics: mission.dynamics,
             goal: mission.goal.region,
-            solids: inflated_solids(mission),
+            envelope: mission.envelope,
+            model: TravelModel::new(&mission.dynamics),
+            solids,
             incumbent: vec![0.0; window.miqp().num_vars()],
             plan: WindowPlan::with_capacity(settings.window),
             has_plan: false,
@@ -353,12 +364,9 @@ impl Horizon {
     ) -> (Vector3<f64>, StepReport) {
         let start = clock.now();
         self.mark_visited(state);
-        self.load_targets(state);
-        self.load_obstacles(state);
-        let aim = self
-            .targets
-            .last()
-            .map_or(self.goal.center(), |t| t.region.center());
+        let next = self.load_targets(state);
+        let solids_left_out = self.load_obstacles(state);
+        let aim = self.aim(state, next);
         // Moved out for the period (no allocation) so the solve can borrow `self`.
         let mut targets = core::mem::take(&mut self.targets);
         let obstacles = core::mem::take(&mut self.obstacles);
@@ -398,6 +406,7 @@ impl Horizon {
             solve_time: Duration::ZERO,
             free_binaries: 0,
             window_error: updated.is_err(),
+            solids_left_out,
         };
         // The previous plan moved on by one step: the incumbent, and the fallback.
         if self.has_plan {
@@ -470,6 +479,21 @@ impl Horizon {
         true
     }
 
+    /// The point the window's path error pulls toward: the last target in the window (the
+    /// look-ahead), or `next` when none is in reach; and when the way there is blocked, the
+    /// first corner of the obstacle-aware detour the route's travel model flies. This is the
+    /// cost-to-go beyond the window (DESIGN.md §4): a pull straight at a target behind a wall
+    /// would leave the vehicle hovering at the wall.
+    fn aim(&self, state: &State, next: Point) -> Point {
+        let target = self.targets.last().map_or(next, |t| t.region.center());
+        let airspace = Airspace::new(&self.solids, self.envelope);
+        let path = self.model.leg_path(&state.position_m, &target, &airspace);
+        match path.points.get(1) {
+            Some(corner) if path.points.len() > 2 => *corner,
+            _ => target,
+        }
+    }
+
     /// Marks every unvisited target whose region holds the vehicle, and records a trigger.
     fn mark_visited(&mut self, state: &State) {
         self.triggers.clear();
@@ -487,46 +511,72 @@ impl Horizon {
         }
     }
 
-    /// The next unvisited targets in route order, or the goal once all are visited.
-    fn load_targets(&mut self, _state: &State) {
+    /// The next unvisited targets in route order (the goal once all are visited) that the
+    /// travel model says the window can reach with time to spare: a target beyond the window
+    /// only multiplies the search, so it is left to the aim. Returns the centre of the next target or goal, which
+    /// the aim falls back to when none is in reach.
+    fn load_targets(&mut self, state: &State) -> Point {
         self.targets.clear();
-        let slots = self.settings.window.targets;
-        let next = self
+        // The travel model leaves out acceleration; the window must also end at rest. Take
+        // off the velocity's time constant dT / eta (5 s for the paper's vehicle) for both.
+        let d = &self.dynamics;
+        let horizon_s = self.settings.window.steps as f64 * d.dt_s - d.dt_s / d.drag.max(1e-3);
+        let airspace = Airspace::new(&self.solids, self.envelope);
+        let optional = TargetMode::Optional {
+            skip_cost: self.settings.skip_cost,
+        };
+        let unvisited = self
             .route
             .targets
             .iter()
             .zip(&self.visited)
             .filter(|(_, &v)| !v)
-            .map(|(t, _)| Target {
-                region: t.region,
-                mode: TargetMode::Optional {
-                    skip_cost: self.settings.skip_cost,
-                },
-            })
-            .take(slots);
-        self.targets.extend(next);
-        if self.targets.len() < slots && self.visited.iter().all(|&v| v) {
+            .map(|(t, _)| t.region);
+        // The goal after the last target. Optional, not terminal: a goal box in reach but
+        // behind an obstacle would make the window infeasible; the aim at its centre and the
+        // terminal rest bring the vehicle in and hold it there.
+        let mut candidates = unvisited.chain(core::iter::once(self.goal));
+        let next = candidates.next().unwrap_or(self.goal);
+        let (mut from, mut elapsed_s) = (state.position_m, 0.0);
+        for region in core::iter::once(next).chain(candidates) {
+            let to = region.center();
+            elapsed_s += self.model.leg_time_s(&from, &to, &airspace);
+            if elapsed_s > horizon_s || self.targets.len() == self.settings.window.targets {
+                break;
+            }
             self.targets.push(Target {
-                region: self.goal,
-                mode: TargetMode::Terminal,
+                region,
+                mode: optional,
             });
+            if region == self.goal {
+                break;
+            }
+            from = to;
         }
+        next.center()
     }
 
-    /// The inflated solids the window can reach, nearest first.
-    fn load_obstacles(&mut self, state: &State) {
-        self.obstacles.clear();
+    /// The inflated solids the window can reach, nearest first, as many as it has slots;
+    /// returns how many in reach were left out.
+    fn load_obstacles(&mut self, state: &State) -> usize {
         let d = &self.dynamics;
         let reach_m =
             self.settings.window.steps as f64 * d.dt_s * d.velocity_mps.max.amax() * 3f64.sqrt();
         let p = state.position_m;
-        for s in &self.solids {
-            if s.distance(&p) <= reach_m && self.obstacles.len() < self.obstacles.capacity() {
-                self.obstacles.push(*s);
-            }
-        }
-        self.obstacles
-            .sort_by(|a, b| a.distance(&p).total_cmp(&b.distance(&p)));
+        let solids = &self.solids;
+        // Sorting indices in place allocates nothing (unlike a stable sort).
+        self.by_distance
+            .sort_unstable_by(|&a, &b| solids[a].distance(&p).total_cmp(&solids[b].distance(&p)));
+        self.obstacles.clear();
+        self.obstacles.extend(
+            self.by_distance
+                .iter()
+                .map(|&i| solids[i])
+                .take_while(|s| s.distance(&p) <= reach_m)
+                .take(self.settings.window.obstacles),
+        );
+        let in_reach = solids.iter().filter(|s| s.distance(&p) <= reach_m).count();
+        in_reach - self.obstacles.len()
     }
 
     /// A plan that brakes to rest as hard as the bounds allow, then holds.
