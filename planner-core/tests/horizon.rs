@@ -1,0 +1,122 @@
+//! The mission planner's decisions, checked against facts computed here: zone choice against
+//! each candidate zone's own sequence time, and the fallbacks on bad input.
+
+use core::time::Duration;
+
+use nalgebra::Vector3;
+use planner_core::bnb::StdClock;
+use planner_core::dynamics::State;
+use planner_core::horizon::{inflated_solids, plan_route, Horizon, HorizonSettings, PlanSource};
+use planner_core::mission::Mission;
+use planner_core::sequence::{Airspace, SequenceProblem, TravelModel};
+use planner_core::zones::ZoneIndex;
+
+fn mission(name: &str) -> Mission {
+    Mission::load(format!(
+        "{}/../missions/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap()
+}
+
+/// The estimated time of visiting zone `z` of the first object alone, from the start to the goal.
+fn zone_time(m: &Mission, z: usize) -> Option<f64> {
+    let zone = m.zone(&m.objects[0], ZoneIndex(z as u8))?;
+    if !zone.meets_q {
+        return None;
+    }
+    let regions: Vec<_> = zone.cubes.iter().map(|c| c.interior.unwrap()).collect();
+    let solids = inflated_solids(m);
+    let problem = SequenceProblem::new(
+        TravelModel::new(&m.dynamics),
+        Airspace::new(&solids, m.envelope),
+        m.start.position_m,
+        &regions,
+        m.goal.region,
+    )
+    .unwrap();
+    let mut cache = vec![0.0; problem.cache_len()];
+    Some(problem.solve_with_cache(&mut cache).total_s)
+}
+
+#[test]
+fn the_cheapest_zone_that_guarantees_q_is_chosen() {
+    for (name, expected_zone, cubes) in [
+        ("paper-q09", 0, 36),
+        ("paper-q07", 1, 16),
+        ("paper-weights-time", 2, 4),
+    ] {
+        let m = mission(name);
+        let route = plan_route(&m).unwrap();
+        assert_eq!(route.zones, [ZoneIndex(expected_zone)], "{name}");
+        assert_eq!(route.targets.len(), cubes, "{name}");
+        let times: Vec<Option<f64>> = (0..3).map(|z| zone_time(&m, z)).collect();
+        let best = times
+            .iter()
+            .flatten()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(
+            times[expected_zone as usize],
+            Some(best),
+            "{name}: {times:?}"
+        );
+        // Every region of the chosen zone is on the route once.
+        let zone = m.zone(&m.objects[0], ZoneIndex(expected_zone)).unwrap();
+        for c in &zone.cubes {
+            let n = route
+                .targets
+                .iter()
+                .filter(|t| Some(t.region) == c.interior)
+                .count();
+            assert_eq!(n, 1, "{name}");
+        }
+    }
+}
+
+#[test]
+fn bad_state_and_no_time_give_a_safe_input_not_a_panic() {
+    let m = mission("paper-face-side");
+    let route = plan_route(&m).unwrap();
+    let mut h = Horizon::new(&m, route, HorizonSettings::default()).unwrap();
+    let clock = StdClock::new();
+    let within =
+        |u: &Vector3<f64>| m.dynamics.input_n.contains(u) && u.iter().all(|c| c.is_finite());
+
+    // A NaN state: refused by the window, braking (no plan yet) with a finite input.
+    let nan = State::at_rest(Vector3::new(f64::NAN, 158.0, 10.0));
+    let (u, report) = h.step(&nan, &clock, Duration::from_millis(200));
+    assert!(report.window_error);
+    assert_eq!(report.source, PlanSource::Braking);
+    assert!(u.iter().all(|c| c.is_finite()));
+
+    // A normal period plans; then a period with no time at all falls back to the shifted plan.
+    let (u, report) = h.step(&m.start, &clock, Duration::from_secs(5));
+    assert!(matches!(
+        report.source,
+        PlanSource::Optimal | PlanSource::Incumbent { .. }
+    ));
+    assert!(within(&u));
+    let next = m.dynamics.step(&m.start, &u);
+    let (u2, report) = h.step(&next, &clock, Duration::ZERO);
+    assert!(within(&u2));
+    assert!(
+        matches!(
+            report.source,
+            PlanSource::Incumbent { .. } | PlanSource::Shifted
+        ),
+        "{report:?}"
+    );
+    // No plan yet and no time: braking, from a moving state.
+    let moving = State {
+        velocity_mps: Vector3::new(5.0, 0.0, 0.0),
+        ..m.start
+    };
+    let mut fresh = Horizon::new(&m, plan_route(&m).unwrap(), HorizonSettings::default()).unwrap();
+    let (u, report) = fresh.step(&moving, &clock, Duration::ZERO);
+    assert_eq!(report.source, PlanSource::Braking);
+    assert!(within(&u));
+    // Braking decelerates.
+    let after = m.dynamics.step(&moving, &u);
+    assert!(after.velocity_mps.norm() < moving.velocity_mps.norm());
+}
