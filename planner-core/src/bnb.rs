@@ -1,38 +1,51 @@
 //! Branch-and-bound for [`Miqp`]s, with clarabel solving the QP relaxations.
 //!
 //! [`BranchAndBound::new`] builds one clarabel [`DefaultSolver`] for the problem's structure
-//! and preallocates everything a search needs; a node only rewrites `b` on the bound rows of
-//! the binaries (`update_b` with an index/value iterator), so clarabel's workspace (its KKT
+//! and preallocates everything a search needs; a node only rewrites data (`update_b`, and
+//! `update_A` when a [`Structure`] presolves nodes), so clarabel's workspace (its KKT
 //! factorisation pattern) is made once. After the first [`solve`](BranchAndBound::solve), a
 //! solve allocates nothing of its own: clarabel allocates and frees one small block per QP.
 //!
 //! # Design
-//! - **Node selection.** Depth-first while there is no incumbent, taking first the child on
-//!   the side the relaxation value rounds to (a dive finds a first incumbent within one path);
-//!   best-bound once there is one (ties: the newest node, so equal-bound children keep diving).
-//!   When the node pool has no more free slots than there are binaries, the search goes back
-//!   to depth-first, which needs at most one new slot per level, until the open list has
-//!   shrunk to half the pool. If a child still finds no slot it is dropped and its bound kept,
-//!   so the result is reported as not proven rather than wrong.
-//! - **Branching.** Among the unfixed binaries whose relaxation value is more than
-//!   [`integrality_tol`](BnbSettings::integrality_tol) from an integer, the one of highest
-//!   [priority](BranchAndBound::set_branch_priority) (default 0 for all), then the most
-//!   fractional, then the lowest column. Giving earlier time steps higher priorities makes
-//!   the search settle the plan's first steps first.
-//! - **Incumbents.** A relaxation that is integral within the tolerance has its binaries
-//!   rounded and is checked against the rows with
-//!   [`feasibility_tol`](BnbSettings::feasibility_tol); if it passes, it is a candidate and
-//!   its node is closed. If rounding breaks a row, the binaries are fixed at the rounded
+//! - **Problem structure.** [`solve`](BranchAndBound::solve) knows only the MIQP;
+//!   [`solve_with`](BranchAndBound::solve_with) also takes a [`Structure`]: a presolve run at
+//!   every node with the node's fixings (it may fix more binaries and tighten bounds and
+//!   big-M coefficients, all data), a rounding heuristic offered every relaxation, and the
+//!   preferred child. A rolling-horizon window ([`crate::window::Window`]) is one; with it the
+//!   anchor window of DESIGN.md §7 is proven optimal in 11 to 21 nodes instead of thousands.
+//! - **Node selection.** Depth-first while there is no incumbent, taking first the child the
+//!   structure prefers (by default the side the relaxation value rounds to), so a dive finds a
+//!   first incumbent within one path; best-bound once there is one (ties: the newest node, so
+//!   equal-bound children keep diving). When the node pool has no more free slots than there
+//!   are binaries, the search goes back to depth-first, which needs at most one new slot per
+//!   level, until the open list has shrunk to half the pool. If a child still finds no slot
+//!   it is dropped and its bound kept, so the result is reported as not proven rather than
+//!   wrong.
+//! - **Branching.** Among the binaries the node leaves free whose relaxation value is more
+//!   than [`integrality_tol`](BnbSettings::integrality_tol) from an integer, the one of
+//!   highest [priority](BranchAndBound::set_branch_priority) (default 0 for all), then the most
+//!   fractional, then the lowest column. Priorities carry what the structure knows about
+//!   which decisions settle the others (for a window: the visits, then the faces in time
+//!   order).
+//! - **Incumbents.** The structure's rounding first: a point it makes from the relaxation
+//!   that is feasible and costs no more than the relaxation (within the QP accuracy) solves
+//!   the node. This matters with an interior-point method, which returns the centre of the
+//!   optimal face and so leaves binaries fractional that do not matter. A relaxation that is
+//!   integral within the tolerance has its binaries rounded and is checked against the rows
+//!   with [`feasibility_tol`](BnbSettings::feasibility_tol); if it passes, it is a candidate
+//!   and its node is closed. If rounding breaks a row, the binaries are fixed at the rounded
 //!   values and the QP is solved once more ("polish"), and the node is branched on its most
 //!   nearly fractional binary. The same polish runs as a rounding heuristic on fractional
 //!   nodes every [`rounding_interval`](BnbSettings::rounding_interval) nodes, the root
 //!   included. A caller's incumbent is checked the same way and ignored if it fails. An
-//!   incumbent's objective is evaluated on the rounded point ([`Miqp::objective`]).
+//!   incumbent's objective is evaluated on the rounded point ([`Miqp::objective`]), and every
+//!   candidate is checked against the problem itself, never a node's presolved copy.
 //! - **Pruning and stopping.** A node is pruned when its bound is at least the incumbent minus
-//!   `max(abs_gap, rel_gap * |incumbent|)` ([`Limits`]); the search ends when the lowest open
-//!   bound reaches the same cutoff, the tree is empty, the node limit is hit, or the
-//!   [`Clock`] passes the deadline. The clock is read before each node, so a deadline is
-//!   overrun by at most one node (one or two QP solves).
+//!   `max(abs_gap, rel_gap * |incumbent|)` ([`Limits`]), or when the structure's presolve
+//!   finds it infeasible; the search ends when the lowest open bound reaches the same cutoff,
+//!   the tree is empty, the node limit is hit, or the [`Clock`] passes the deadline. The clock
+//!   is read before each node, so a deadline is overrun by at most one node (one or two QP
+//!   solves).
 //! - **Relaxation failures.** `PrimalInfeasible` and `AlmostPrimalInfeasible` prune the node.
 //!   Any other non-solved status (`MaxIterations`, `NumericalError`, `InsufficientProgress`,
 //!   `DualInfeasible`, which bounded variables rule out, ...) drops the node but keeps its
@@ -45,9 +58,13 @@
 //!   dropping off, since either forbids the `update_b` calls a node makes; iterative
 //!   refinement off, the largest speed-up measured on MPC-sized windows, at a small cost in
 //!   accuracy that the default tolerances (1e-8) absorb; equilibration left on (off was
-//!   slower); iteration cap lowered to [`qp_max_iter`](BnbSettings::qp_max_iter) because an
-//!   interior-point method that has not converged in 100 iterations rarely will, and a
-//!   stalled QP is what overruns a deadline.
+//!   slower: 16 against 14 iterations on the anchor window's root); iteration cap lowered to
+//!   [`qp_max_iter`](BnbSettings::qp_max_iter) because an interior-point method that has not
+//!   converged in 100 iterations rarely will, and a stalled QP is what overruns a deadline.
+//!   Looser tolerances (1e-6) save about one iteration in twelve on the anchor window, not
+//!   worth the less accurate incumbents; the regularisation, step fraction and direct solver
+//!   choices made no measurable difference. About two thirds of a QP is clarabel's sparse
+//!   LDL factorisation and solves, once per iteration.
 
 use crate::miqp::{Miqp, VarId};
 use clarabel::solver::{
@@ -91,6 +108,47 @@ impl Clock for StdClock {
         self.origin.elapsed()
     }
 }
+
+/// What a problem knows about itself that a generic search cannot see; see
+/// [`BranchAndBound::solve_with`]. Every method has a default that does nothing.
+pub trait Structure {
+    /// Whether [`presolve_node`](Self::presolve_node) does anything. When false, a node
+    /// changes only the bounds of the binaries in clarabel's data; when true, it copies the
+    /// problem, lets the structure tighten it and loads all of `A` and `b`.
+    const PRESOLVES_NODES: bool = false;
+
+    /// Whether the child fixing the branching binary to 1 is explored first (otherwise the
+    /// child on the side the relaxation value rounds to). Right for binaries that each make a
+    /// choice (a face, a visit step): fixing one on settles a choice, fixing it off rarely
+    /// changes the relaxation.
+    const UP_FIRST: bool = false;
+
+    /// Tightens a node's problem: `node` is the problem with the node's fixings applied
+    /// (`lb == ub` for a fixed binary). It may fix more binaries, tighten continuous bounds,
+    /// right-hand sides and coefficients, as long as every feasible point with the node's
+    /// fixings stays feasible at the same cost. False if the node has no feasible point.
+    fn presolve_node(&mut self, node: &mut Miqp) -> bool {
+        let _ = node;
+        true
+    }
+
+    /// Writes into `candidate` an integral point made from a relaxation's solution
+    /// `relaxation` (both of the problem's dimension); false if it finds none. A point is
+    /// checked like any incumbent; when it is feasible and costs no more than the relaxation
+    /// (within the QP accuracy), the node is solved: its subtree holds nothing better. That
+    /// closes the many nodes whose fractional binaries do not matter, which an interior-point
+    /// method leaves fractional since it returns the centre of the optimal face.
+    fn round(&mut self, relaxation: &[f64], candidate: &mut [f64]) -> bool {
+        let _ = (relaxation, candidate);
+        false
+    }
+}
+
+/// No structure (what [`BranchAndBound::solve`] uses).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoStructure;
+
+impl Structure for NoStructure {}
 
 /// Settings fixed when a [`BranchAndBound`] is built.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -240,6 +298,8 @@ pub struct Outcome {
     pub qp_solves: u64,
     /// QP solves that ended without a solution or an infeasibility certificate.
     pub failed_qp_solves: u64,
+    /// Interior-point iterations over all QP solves.
+    pub qp_iterations: u64,
     /// Time the solve took, by the caller's clock.
     pub elapsed: Duration,
     x: Vec<f64>,
@@ -255,6 +315,7 @@ impl Outcome {
             nodes: 0,
             qp_solves: 0,
             failed_qp_solves: 0,
+            qp_iterations: 0,
             elapsed: Duration::ZERO,
             x: vec![0.0; n],
             has_solution: false,
@@ -369,6 +430,10 @@ pub struct BranchAndBound {
     bound_rows: Vec<usize>,
     /// The values written to `bound_rows` before a QP solve.
     bound_vals: Vec<f64>,
+    /// The node problem a [`Structure`] presolves (when it does).
+    node: Miqp,
+    /// Per binary, its fixing at the node being evaluated.
+    fixed: Vec<Option<bool>>,
     tree: Tree,
     /// A point being checked as an incumbent.
     candidate: Vec<f64>,
@@ -409,6 +474,8 @@ impl BranchAndBound {
             solver,
             bound_rows,
             bound_vals: vec![0.0; 2 * binaries.len()],
+            node: miqp.clone(),
+            fixed: vec![None; binaries.len()],
             tree: Tree::new(settings.max_open_nodes, binaries.len()),
             binaries,
             candidate: vec![0.0; miqp.num_vars()],
@@ -456,6 +523,18 @@ impl BranchAndBound {
         clock: &impl Clock,
         limits: &Limits,
     ) -> &Outcome {
+        self.solve_with(incumbent, clock, limits, &mut NoStructure)
+    }
+
+    /// [`solve`](Self::solve) helped by the problem's [`Structure`]: a presolve at every node
+    /// and a rounding heuristic on every relaxation.
+    pub fn solve_with<S: Structure>(
+        &mut self,
+        incumbent: Option<&[f64]>,
+        clock: &impl Clock,
+        limits: &Limits,
+        structure: &mut S,
+    ) -> &Outcome {
         let start = clock.now();
         self.outcome.reset();
         for b in &mut self.binaries {
@@ -487,7 +566,7 @@ impl BranchAndBound {
                 break (self.verdict(lower, limits, stop), lower);
             }
             if let Some(slot) = self.tree.pop() {
-                self.process(slot, limits);
+                self.process(slot, limits, structure);
             }
         };
         self.outcome.status = status;
@@ -497,9 +576,10 @@ impl BranchAndBound {
     }
 
     /// Solves a node's relaxation and closes, drops or branches the node.
-    fn process(&mut self, slot: usize, limits: &Limits) {
+    fn process<S: Structure>(&mut self, slot: usize, limits: &Limits, structure: &mut S) {
         self.outcome.nodes += 1;
-        match self.evaluate(slot, limits) {
+        let fate = self.evaluate(slot, limits, structure);
+        match fate {
             Fate::Closed => self.tree.release(slot),
             Fate::Unresolved(bound) => self.tree.drop_unresolved(slot, bound),
             Fate::Branch(branch, bound) => self.tree.branch(slot, branch.k, branch.up_first, bound),
@@ -507,13 +587,40 @@ impl BranchAndBound {
     }
 
     /// The relaxation of a node, the incumbents it yields, and what becomes of the node.
-    fn evaluate(&mut self, slot: usize, limits: &Limits) -> Fate {
+    fn evaluate<S: Structure>(&mut self, slot: usize, limits: &Limits, structure: &mut S) -> Fate {
         let inherited = self.tree.bound(slot);
-        for k in 0..self.binaries.len() {
-            let fixing = self.tree.fixing(slot, k).or(self.binaries[k].root);
-            set_binary_bounds(&mut self.bound_vals, k, fixing);
-        }
-        let bound = match self.solve_qp() {
+        let loaded = if S::PRESOLVES_NODES {
+            self.node.copy_data_unchecked(&self.problem);
+            for (k, b) in self.binaries.iter().enumerate() {
+                if let Some(v) = self.tree.fixing(slot, k) {
+                    self.node
+                        .write_bounds(b.col, f64::from(u8::from(v)), f64::from(u8::from(v)));
+                }
+            }
+            if !structure.presolve_node(&mut self.node) {
+                return Fate::Closed;
+            }
+            for (k, b) in self.binaries.iter().enumerate() {
+                self.fixed[k] = match self.node.bounds(VarId(b.col)) {
+                    Ok((lb, ub)) if lb == ub => Some(ub == 1.0),
+                    _ => None,
+                };
+            }
+            self.load_node()
+        } else {
+            for k in 0..self.binaries.len() {
+                let fixing = self.tree.fixing(slot, k).or(self.binaries[k].root);
+                self.fixed[k] = fixing;
+                set_binary_bounds(&mut self.bound_vals, k, fixing);
+            }
+            self.load_bounds()
+        };
+        let relaxation = if loaded {
+            self.solve_qp()
+        } else {
+            Relaxation::Failed
+        };
+        let bound = match relaxation {
             Relaxation::Solved(objective) => objective.max(inherited),
             Relaxation::Infeasible => return Fate::Closed,
             Relaxation::Failed => return Fate::Unresolved(inherited),
@@ -521,7 +628,17 @@ impl BranchAndBound {
         if bound >= self.cutoff(limits) {
             return Fate::Closed;
         }
-        let Some(branch) = self.select_branch(slot) else {
+        let primal = self.solver.solution.obj_val;
+        if structure.round(&self.solver.solution.x, &mut self.candidate) {
+            let accuracy = self.settings.qp_tol * primal.abs().max(1.0);
+            if self
+                .consider_candidate()
+                .is_some_and(|obj| obj <= primal + accuracy)
+            {
+                return Fate::Closed;
+            }
+        }
+        let Some(branch) = self.select_branch(S::UP_FIRST) else {
             // Every binary is fixed: the relaxation is this leaf's QP.
             return if self.consider_relaxation() {
                 Fate::Closed
@@ -534,11 +651,11 @@ impl BranchAndBound {
             if self.consider_relaxation() {
                 return Fate::Closed;
             }
-            self.polish(slot);
+            self.polish();
         } else if self.settings.rounding_interval > 0
             && (self.outcome.nodes - 1) % self.settings.rounding_interval == 0
         {
-            self.polish(slot);
+            self.polish();
         }
         if bound >= self.cutoff(limits) {
             Fate::Closed
@@ -549,11 +666,11 @@ impl BranchAndBound {
 
     /// The branching rule of the [module docs](self) on the last relaxation; `None` if every
     /// binary is fixed.
-    fn select_branch(&self, slot: usize) -> Option<Branch> {
+    fn select_branch(&self, up_first: bool) -> Option<Branch> {
         let x = &self.solver.solution.x;
         let mut best: Option<(Branch, u32, f64)> = None;
         for (k, b) in self.binaries.iter().enumerate() {
-            if b.root.is_some() || self.tree.fixing(slot, k).is_some() {
+            if self.fixed[k].is_some() {
                 continue;
             }
             let v = x[b.col];
@@ -570,7 +687,7 @@ impl BranchAndBound {
                     Branch {
                         k,
                         fractional,
-                        up_first: v >= 0.5,
+                        up_first: up_first || v >= 0.5,
                     },
                     b.priority,
                     frac,
@@ -581,15 +698,14 @@ impl BranchAndBound {
     }
 
     /// Rounds the binaries of the last relaxation, fixes them there, and solves the QP once.
-    fn polish(&mut self, slot: usize) {
+    fn polish(&mut self) {
         let x = &self.solver.solution.x;
         for (k, b) in self.binaries.iter().enumerate() {
-            let fixing = self
-                .tree
-                .fixing(slot, k)
-                .or(b.root)
-                .unwrap_or(x[b.col] >= 0.5);
+            let fixing = self.fixed[k].unwrap_or(x[b.col] >= 0.5);
             set_binary_bounds(&mut self.bound_vals, k, Some(fixing));
+        }
+        if !self.load_bounds() {
+            return;
         }
         if let Relaxation::Solved(_) = self.solve_qp() {
             self.consider_relaxation();
@@ -600,17 +716,18 @@ impl BranchAndBound {
     /// [`consider_candidate`](Self::consider_candidate).
     fn consider_relaxation(&mut self) -> bool {
         self.candidate.copy_from_slice(&self.solver.solution.x);
-        self.consider_candidate()
+        self.consider_candidate().is_some()
     }
 
     /// Rounds the binaries of `candidate` if they are integral within the tolerance, and keeps
-    /// it if it then satisfies the rows and improves the incumbent. True if it is feasible.
-    fn consider_candidate(&mut self) -> bool {
+    /// it if it then satisfies the rows and improves the incumbent. Its objective if it is
+    /// feasible.
+    fn consider_candidate(&mut self) -> Option<f64> {
         let tol = self.settings.integrality_tol;
         for b in &self.binaries {
             let v = &mut self.candidate[b.col];
             if !within((*v - v.round()).abs(), tol) {
-                return false;
+                return None;
             }
             *v = v.round();
         }
@@ -618,7 +735,7 @@ impl BranchAndBound {
             self.problem.violation(&self.candidate).rows,
             self.settings.feasibility_tol,
         ) {
-            return false;
+            return None;
         }
         let objective = self.problem.objective(&self.candidate);
         if objective < self.outcome.objective {
@@ -626,20 +743,33 @@ impl BranchAndBound {
             self.outcome.x.copy_from_slice(&self.candidate);
             self.outcome.has_solution = true;
         }
-        true
+        Some(objective)
     }
 
-    /// Writes `bound_vals` into clarabel and solves.
-    fn solve_qp(&mut self) -> Relaxation {
+    /// Writes `bound_vals` into clarabel's bound rows of the binaries; false if clarabel
+    /// refuses (unreachable with presolve and zero dropping off; counted as a failed QP).
+    fn load_bounds(&mut self) -> bool {
         let values = self.bound_rows.iter().zip(self.bound_vals.iter());
-        if self.solver.update_b(&values).is_err() {
-            // Unreachable with presolve and zero dropping off; a failed relaxation all the same.
-            self.outcome.failed_qp_solves += 1;
-            return Relaxation::Failed;
-        }
+        let ok = self.solver.update_b(&values).is_ok();
+        self.outcome.failed_qp_solves += u64::from(!ok);
+        ok
+    }
+
+    /// Writes the node problem's `A` and `b` into clarabel; false as for
+    /// [`load_bounds`](Self::load_bounds).
+    fn load_node(&mut self) -> bool {
+        let ok = self.solver.update_A(&self.node.a().nzval).is_ok()
+            && self.solver.update_b(&self.node.b).is_ok();
+        self.outcome.failed_qp_solves += u64::from(!ok);
+        ok
+    }
+
+    /// Solves the QP clarabel holds.
+    fn solve_qp(&mut self) -> Relaxation {
         self.solver.solve();
         self.outcome.qp_solves += 1;
         let solution = &self.solver.solution;
+        self.outcome.qp_iterations += u64::from(solution.iterations);
         let objective = solution.obj_val.min(solution.obj_val_dual);
         match solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved if objective.is_finite() => {

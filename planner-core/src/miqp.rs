@@ -594,7 +594,16 @@ impl Miqp {
         same
     }
 
-    fn write_bounds(&mut self, j: usize, lb: f64, ub: f64) {
+    /// Copies the data of a problem known to have this structure (a clone of it, changed by
+    /// data only since).
+    pub(crate) fn copy_data_unchecked(&mut self, other: &Miqp) {
+        self.q.copy_from_slice(&other.q);
+        self.b.copy_from_slice(&other.b);
+        self.a.nzval.copy_from_slice(&other.a.nzval);
+        self.a_rows.nzval.copy_from_slice(&other.a_rows.nzval);
+    }
+
+    pub(crate) fn write_bounds(&mut self, j: usize, lb: f64, ub: f64) {
         let (ub_row, lb_row) = self.bound_rows(j);
         self.b[ub_row] = ub;
         self.b[lb_row] = -lb;
