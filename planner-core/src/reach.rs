@@ -7,6 +7,7 @@
 
 use crate::dynamics::{Dynamics, State};
 use crate::geometry::Cuboid;
+use nalgebra::Vector3;
 
 /// Boxes `B_0 .. B_n` with `p_k` in `B_k` for every admissible input sequence, clipped to
 /// `envelope`; `B_0` is the point `x0`. Writes `out.len()` boxes.
@@ -36,11 +37,83 @@ pub fn reachable_boxes(dynamics: &Dynamics, x0: &State, envelope: &Cuboid, out: 
     }
 }
 
+/// Per-step displacement bounds `p_{t+1} - p_t in [lo, hi]` for `t >= 1`: `dT` times the
+/// velocity bounds (`p_1 - p_0 = dT v_0` is data, so `B_0` and `B_1` are never shrunk).
+pub fn step_bounds(dynamics: &Dynamics) -> (Vector3<f64>, Vector3<f64>) {
+    (
+        dynamics.velocity_mps.min * dynamics.dt_s,
+        dynamics.velocity_mps.max * dynamics.dt_s,
+    )
+}
+
+/// Shrinks `boxes[1..]` to the positions from which a visit of `region` at some step `s` in
+/// `first..=last` is possible (and that a visit at such a step makes possible), moving by at
+/// most `step` per step. False if some box becomes empty: no such visit exists.
+pub fn confine_to_visit(
+    boxes: &mut [Cuboid],
+    region: &Cuboid,
+    first: usize,
+    last: usize,
+    step: &(Vector3<f64>, Vector3<f64>),
+) -> bool {
+    let (lo, hi) = step;
+    for (t, b) in boxes.iter_mut().enumerate().skip(1) {
+        // The hull over s of region + (t - s) [lo, hi] (t > s) or region - (s - t) [lo, hi].
+        let mut min = Vector3::repeat(f64::INFINITY);
+        let mut max = Vector3::repeat(f64::NEG_INFINITY);
+        for s in first..=last {
+            let (a, c) = if t >= s {
+                let k = (t - s) as f64;
+                (region.min + lo * k, region.max + hi * k)
+            } else {
+                let k = (s - t) as f64;
+                (region.min - hi * k, region.max - lo * k)
+            };
+            min = min.inf(&a);
+            max = max.sup(&c);
+        }
+        if !shrink(b, &min, &max) {
+            return false;
+        }
+    }
+    true
+}
+
+/// Makes consecutive boxes `B_1..B_n` consistent with the displacement bounds, forward then
+/// backward. False if some box becomes empty.
+pub fn sweep(boxes: &mut [Cuboid], step: &(Vector3<f64>, Vector3<f64>)) -> bool {
+    let (lo, hi) = step;
+    for t in 1..boxes.len().saturating_sub(1) {
+        let (min, max) = (boxes[t].min + lo, boxes[t].max + hi);
+        if !shrink(&mut boxes[t + 1], &min, &max) {
+            return false;
+        }
+    }
+    for t in (1..boxes.len().saturating_sub(1)).rev() {
+        let (min, max) = (boxes[t + 1].min - hi, boxes[t + 1].max - lo);
+        if !shrink(&mut boxes[t], &min, &max) {
+            return false;
+        }
+    }
+    true
+}
+
+/// `b` intersected with `[min, max]`; false (leaving `b` unchanged) when that is empty beyond
+/// rounding.
+fn shrink(b: &mut Cuboid, min: &Vector3<f64>, max: &Vector3<f64>) -> bool {
+    let (new_min, new_max) = (b.min.sup(min), b.max.inf(max));
+    if (0..3).any(|i| new_min[i] > new_max[i] + 1e-9) {
+        return false;
+    }
+    b.min = new_min;
+    b.max = new_max.sup(&new_min);
+    true
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::dynamics::Bounds3;
-    use nalgebra::Vector3;
 
     fn paper() -> Dynamics {
         Dynamics {

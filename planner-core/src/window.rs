@@ -5,13 +5,17 @@
 //! visit binary `z_{t,k}`. Rows:
 //!
 //! - dynamics, eq `agent_dynamics`, with `x_0` the measured state (right-hand side data);
-//! - input, velocity and position bounds (positions within the reachable boxes of
-//!   [`crate::reach`]); terminal `v_N = 0`, so the window ends in a state the vehicle can hold
-//!   and the shifted plan stays feasible for the next window (recursive feasibility);
+//! - input, velocity and position bounds (positions within the boxes of the presolve, below);
+//!   terminal `v_N = 0`, so the window ends in a state the vehicle can hold and the shifted
+//!   plan stays feasible for the next window (recursive feasibility);
 //! - obstacle avoidance, eqs O_1 and O_2 written with `a = 1 - epsilon`:
 //!   `alpha_l' p >= b_l - M (1 - a_{t,l})` at *both* `p_{t-1}` and `p_t`, and
-//!   `sum_l a_{t,l} >= 1`. Both ends of every segment lie beyond the same face, so the segment
-//!   does too (the half-space is convex) and no segment cuts a corner (Richards and Turnbull);
+//!   `sum_l a_{t,l} = 1`. Both ends of every segment lie beyond the same face, so the segment
+//!   does too (the half-space is convex) and no segment cuts a corner (Richards and Turnbull).
+//!   Exactly one face rather than the paper's at least one: a plan with two faces on stays
+//!   feasible with either alone, so the optimum is the same, the relaxation too (more faces
+//!   on only tighten rows), but the search no longer explores the same plan once per extra
+//!   face;
 //! - target visits, eqs S_1..S_4 for the window's targets: `z_{t,k} = 1` puts `p_t` inside the
 //!   target's interior region (its six faces, `alpha_l' p_t <= b_l + M (1 - z_{t,k})`; the
 //!   paper's per-face binaries `z_{tlc}` collapse into `z_{t,k}` since S_2 needs all six),
@@ -25,15 +29,33 @@
 //!
 //! The structure is made once for the largest case ([`WindowConfig`]); each period only data
 //! change: right-hand sides, bounds, linear costs, binary fixings and big-M coefficients.
-//! [`Window::update`] is also the presolve: it fixes every binary that the reachable boxes
-//! decide and drops obstacles out of reach.
+//!
+//! # Presolve
+//! [`Window::update`] is also the presolve. It confines every position `p_t` to a box `B_t`:
+//! first the box reachable from `x_0` ([`crate::reach`]); then, since every required target
+//! is visited at some step of its *visit window* and positions move at most `v_max dT` per
+//! step, the boxes from which that visit is possible; target `k + 1` is visited at least as
+//! many steps after target `k` as their regions are apart at full speed, which narrows the
+//! windows. The boxes give the position bounds and the smallest valid `M` of every big-M
+//! row; faces no point of a step lies beyond, and visits outside their windows, are fixed
+//! off; a face every point lies beyond is fixed on, and an obstacle that is such a face at
+//! every step is out of reach. On the anchor window (N = 10) this leaves 22 of 80 binaries.
+//!
+//! The same presolve runs at every node of branch-and-bound, with the node's fixings
+//! ([`Structure::presolve_node`]): a visit fixed to one step shrinks every box to what that
+//! visit allows, which fixes faces and shrinks the big-M values around it. Its relaxation is
+//! then nearly the integer optimum (on the anchor window at N = 20, fixing the first visit
+//! raises the bound from 19,480 to the optimum, 23,471.70), so branching on the visits first
+//! ([`Window::branch_priorities`]) proves optimality in a few dozen nodes. Everything the
+//! presolve derives holds for every feasible plan with those fixings, so no optimum changes.
 
 use nalgebra::Vector3;
 
+use crate::bnb::Structure;
 use crate::dynamics::{Dynamics, State};
 use crate::geometry::{Cuboid, FaceDir, HalfSpace, Point};
 use crate::miqp::{Miqp, MiqpBuilder, MiqpError, RowId, VarId, VarSpec};
-use crate::reach::reachable_boxes;
+use crate::reach::{confine_to_visit, reachable_boxes, step_bounds, sweep};
 
 /// The largest window a [`Window`] is built for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -206,14 +228,13 @@ struct TargetSlot {
     at_least: RowId,
 }
 
-/// The MIQP of one window, built once and updated every period.
+/// The variables and rows of a window, fixed when it is built.
 #[derive(Debug, Clone)]
-pub struct Window {
+struct Layout {
     config: WindowConfig,
     dynamics: Dynamics,
     envelope: Cuboid,
     weights: WindowWeights,
-    miqp: Miqp,
     /// `p_t`, `v_t` for `t = 0..=N` (index 0 unused: `x_0` is data).
     p: Vec<[VarId; 3]>,
     v: Vec<[VarId; 3]>,
@@ -225,8 +246,47 @@ pub struct Window {
     /// `[slot][t - 1]`.
     obstacles: Vec<Vec<ObstacleStep>>,
     targets: Vec<TargetSlot>,
-    /// Reachable boxes `B_0..B_N` of the current window.
-    reach: Vec<Cuboid>,
+}
+
+/// The current window's data, as the presolve needs it.
+#[derive(Debug, Clone)]
+struct Loaded {
+    /// The measured position `p_0`.
+    p0: Point,
+    /// Per slot, the obstacle or the target loaded (`None`: switched off).
+    obstacles: Vec<Option<Cuboid>>,
+    targets: Vec<Option<Target>>,
+    /// The boxes reachable from `x_0`, `B_0..B_N`.
+    forward: Vec<Cuboid>,
+}
+
+/// What one presolve derives: the boxes holding `p_t` and each target slot's visit window.
+#[derive(Debug, Clone)]
+struct Derived {
+    /// `B_0..B_N`.
+    boxes: Vec<Cuboid>,
+    /// Per target slot, the steps `first..=last` at which a visit is possible.
+    windows: Vec<Option<(usize, usize)>>,
+    /// Per target slot, whether it must be visited.
+    must: Vec<bool>,
+}
+
+/// The MIQP of one window, built once and updated every period.
+///
+/// It also helps branch-and-bound as a [`Structure`]: [`BranchAndBound::solve_with`] given
+/// the window repeats the presolve at every node with the node's fixings (a visit fixed to one
+/// step confines every position to what that visit allows, which fixes faces and shrinks the
+/// big-M values), and rounds relaxations geometrically.
+///
+/// [`BranchAndBound::solve_with`]: crate::bnb::BranchAndBound::solve_with
+#[derive(Debug, Clone)]
+pub struct Window {
+    layout: Layout,
+    loaded: Loaded,
+    miqp: Miqp,
+    /// The presolve of the window itself, and scratch space for a node's.
+    root: Derived,
+    node: Derived,
     /// The constant part of the objective for the current data.
     offset: f64,
     stats: PresolveStats,
@@ -341,8 +401,8 @@ impl Window {
                     let f = FaceDir::ALL[l];
                     big_m_row(&mut b, -f.sign(), f.axis().index(), &p[t], faces[l])
                 });
-                let terms = faces.map(|a| (a, -1.0));
-                let at_least_one = b.add_le(&terms, -1.0);
+                let terms = faces.map(|a| (a, 1.0));
+                let at_least_one = b.add_eq(&terms, 1.0);
                 steps.push(ObstacleStep {
                     faces,
                     at_start,
@@ -392,20 +452,34 @@ impl Window {
 
         let miqp = b.build()?;
         let binaries = config.obstacles * 6 * n + config.targets * n;
+        let derived = Derived {
+            boxes: vec![*envelope; n + 1],
+            windows: vec![None; config.targets],
+            must: vec![false; config.targets],
+        };
         Ok(Self {
-            config,
-            dynamics: *dynamics,
-            envelope: *envelope,
-            weights,
+            layout: Layout {
+                config,
+                dynamics: *dynamics,
+                envelope: *envelope,
+                weights,
+                p,
+                v,
+                u,
+                first_pos,
+                first_vel,
+                obstacles,
+                targets,
+            },
+            loaded: Loaded {
+                p0: Point::zeros(),
+                obstacles: vec![None; config.obstacles],
+                targets: vec![None; config.targets],
+                forward: vec![*envelope; n + 1],
+            },
             miqp,
-            p,
-            v,
-            u,
-            first_pos,
-            first_vel,
-            obstacles,
-            targets,
-            reach: vec![*envelope; n + 1],
+            root: derived.clone(),
+            node: derived,
             offset: 0.0,
             stats: PresolveStats {
                 binaries,
@@ -415,14 +489,17 @@ impl Window {
     }
 
     /// Loads one window's data and presolves it: the measured state, the targets, the
-    /// obstacles in reach and the aim. Every binary the reachable boxes decide is fixed, every
-    /// big-M row gets the smallest `M` valid over the boxes, and unused slots are switched off.
+    /// obstacles in reach and the aim. Every binary the boxes holding the positions decide is
+    /// fixed, every big-M row gets the smallest `M` valid over the boxes, and unused slots
+    /// are switched off. The boxes are those reachable from `x_0`, shrunk to what the
+    /// required targets' visits allow (see [`reachable`](Self::reachable)).
     pub fn update(&mut self, w: &WindowInputs<'_>) -> Result<PresolveStats, WindowError> {
-        let n = self.config.steps;
-        if w.targets.len() > self.config.targets {
+        let lay = &self.layout;
+        let n = lay.config.steps;
+        if w.targets.len() > lay.config.targets {
             return Err(WindowError::Capacity("targets"));
         }
-        if w.obstacles.len() > self.config.obstacles {
+        if w.obstacles.len() > lay.config.obstacles {
             return Err(WindowError::Capacity("obstacles"));
         }
         if !w.state.is_finite()
@@ -434,217 +511,121 @@ impl Window {
         {
             return Err(WindowError::NotFinite);
         }
-        let d = self.dynamics;
-        reachable_boxes(&d, &w.state, &self.envelope, &mut self.reach);
+        let d = lay.dynamics;
+        let miqp = &mut self.miqp;
+        let loaded = &mut self.loaded;
+        loaded.p0 = w.state.position_m;
+        for (k, slot) in loaded.targets.iter_mut().enumerate() {
+            *slot = w.targets.get(k).copied();
+        }
+        for (s, slot) in loaded.obstacles.iter_mut().enumerate() {
+            *slot = w.obstacles.get(s).copied();
+        }
+        reachable_boxes(&d, &w.state, &lay.envelope, &mut loaded.forward);
 
-        // Dynamics from x_0, position bounds from reachability.
+        // Dynamics from x_0.
         let gain = d.dt_s / d.mass_kg;
         let (p0, v0) = (w.state.position_m, w.state.velocity_mps);
         for i in 0..3 {
-            self.miqp
-                .set_rhs(self.first_pos[i], p0[i] + d.dt_s * v0[i])?;
+            miqp.set_rhs(lay.first_pos[i], p0[i] + d.dt_s * v0[i])?;
             let rhs = (1.0 - d.drag) * v0[i] - gain * d.gravity_force_n()[i];
-            self.miqp.set_rhs(self.first_vel[i], rhs)?;
-        }
-        for t in 1..=n {
-            for i in 0..3 {
-                let b = self.reach[t];
-                self.miqp.set_bounds(self.p[t][i], b.min[i], b.max[i])?;
-            }
+            miqp.set_rhs(lay.first_vel[i], rhs)?;
         }
 
         // Objective data: PEP toward the aim, IFP from u_{-1}, cost-to-go of skipped targets.
-        let wts = self.weights;
+        let wts = lay.weights;
         self.offset = wts.path_error * n as f64 * w.aim.norm_squared()
             + wts.input_fluctuation * w.last_input_n.norm_squared();
         for t in 1..=n {
             for i in 0..3 {
-                self.miqp
-                    .set_linear_cost(self.p[t][i], -2.0 * wts.path_error * w.aim[i])?;
+                miqp.set_linear_cost(lay.p[t][i], -2.0 * wts.path_error * w.aim[i])?;
             }
         }
         for i in 0..3 {
             let c = -2.0 * wts.input_fluctuation * w.last_input_n[i];
-            self.miqp.set_linear_cost(self.u[0][i], c)?;
+            miqp.set_linear_cost(lay.u[0][i], c)?;
         }
 
-        let mut stats = PresolveStats {
-            binaries: self.stats.binaries,
-            ..PresolveStats::default()
-        };
-        for s in 0..self.config.obstacles {
-            let in_reach = self.load_obstacle(s, w.obstacles.get(s), &p0)?;
-            stats.obstacles_in_reach += usize::from(in_reach);
-        }
-        for k in 0..self.config.targets {
-            let skip = self.load_target(k, w.targets.get(k))?;
-            self.offset += skip;
-        }
-        stats.free_binaries = self
-            .obstacles
-            .iter()
-            .flat_map(|steps| steps.iter().flat_map(|st| st.faces))
-            .chain(self.targets.iter().flat_map(|t| t.visits.iter().copied()))
-            .filter(|&z| self.miqp.bounds(z).is_ok_and(|(lo, hi)| lo < hi))
-            .count();
-        self.stats = stats;
-        Ok(stats)
-    }
-
-    /// Loads obstacle slot `s` (or switches it off); true when it constrains some step.
-    fn load_obstacle(
-        &mut self,
-        s: usize,
-        obstacle: Option<&Cuboid>,
-        p0: &Point,
-    ) -> Result<bool, WindowError> {
-        let n = self.config.steps;
-        let mut in_reach = false;
-        for t in 1..=n {
-            let step = self.obstacles[s][t - 1];
-            for &a in &step.faces {
-                self.miqp.unfix_binary(a)?;
-            }
-            let Some(obstacle) = obstacle else {
+        // Slots: everything free again, unused slots switched off.
+        for (steps, obstacle) in lay.obstacles.iter().zip(&loaded.obstacles) {
+            for (i, step) in steps.iter().enumerate() {
+                for &a in &step.faces {
+                    miqp.unfix_binary(a)?;
+                }
+                if obstacle.is_some() {
+                    miqp.set_rhs(step.at_least_one, 1.0)?;
+                    continue;
+                }
                 // Switched off: every row vacuous, every binary zero, no face required.
                 for l in 0..6 {
                     for (row, b) in [
-                        (step.at_start[l], self.reach[t - 1]),
-                        (step.at_end[l], self.reach[t]),
+                        (step.at_start[l], loaded.forward[i]),
+                        (step.at_end[l], loaded.forward[i + 1]),
                     ] {
-                        let h = face_half_space(&self.envelope, l);
+                        let h = face_half_space(&lay.envelope, l);
                         // Non-negative too, for the step-1 row that holds no position.
-                        self.set_big_m(row, 0.0, max_over(&b, &neg(&h)).max(0.0) + 1.0)?;
+                        set_big_m(miqp, row, 0.0, max_over(&b, &neg(&h)).max(0.0) + 1.0)?;
                     }
-                    self.miqp.fix_binary(step.faces[l], false)?;
+                    miqp.fix_binary(step.faces[l], false)?;
                 }
-                self.miqp.set_rhs(step.at_least_one, 0.0)?;
-                continue;
-            };
-            let hs = obstacle.half_spaces();
-            let mut usable = [false; 6];
-            let mut free_face = None;
-            for (l, h) in hs.iter().enumerate() {
-                // Outside across face l: alpha' p >= b, i.e. -alpha' p + M a <= M - b.
-                let (start_ok, start_always) = if t == 1 {
-                    let ok = h.normal.dot(p0) >= h.offset;
-                    (ok, ok)
-                } else {
-                    let b = &self.reach[t - 1];
-                    (max_over(b, h) >= h.offset, min_over(b, h) >= h.offset)
-                };
-                let end = self.reach[t];
-                let (end_ok, end_always) =
-                    (max_over(&end, h) >= h.offset, min_over(&end, h) >= h.offset);
-                usable[l] = start_ok && end_ok;
-                if start_always && end_always {
-                    free_face = Some(l);
-                }
-                if t == 1 {
-                    // p_0 is data: the row is 0 a <= 0 (the face is usable or fixed off).
-                    self.set_big_m(step.at_start[l], 0.0, 0.0)?;
-                } else {
-                    let m = (h.offset - min_over(&self.reach[t - 1], h)).max(0.0);
-                    self.set_big_m(step.at_start[l], m, m - h.offset)?;
-                }
-                let m = (h.offset - min_over(&end, h)).max(0.0);
-                self.set_big_m(step.at_end[l], m, m - h.offset)?;
-            }
-            self.miqp.set_rhs(step.at_least_one, -1.0)?;
-            if let Some(f) = free_face {
-                for l in 0..6 {
-                    self.miqp.fix_binary(step.faces[l], l == f)?;
-                }
-                continue;
-            }
-            if !usable.iter().any(|&u| u) {
-                return Err(WindowError::Blocked(s, t));
-            }
-            in_reach = true;
-            for (&face, &ok) in step.faces.iter().zip(&usable) {
-                if !ok {
-                    self.miqp.fix_binary(face, false)?;
-                }
+                miqp.set_rhs(step.at_least_one, 0.0)?;
             }
         }
-        Ok(in_reach)
-    }
+        for (slot, target) in lay.targets.iter().zip(&loaded.targets) {
+            let (required, cost) = match target.map(|t| t.mode) {
+                None => (false, 0.0),
+                Some(TargetMode::Optional { skip_cost }) => {
+                    self.offset += skip_cost;
+                    (false, -skip_cost)
+                }
+                Some(TargetMode::Required | TargetMode::Terminal) => (true, 0.0),
+            };
+            for (t, &z) in slot.visits.iter().enumerate() {
+                miqp.unfix_binary(z)?;
+                miqp.set_linear_cost(z, cost)?;
+                if target.is_none() {
+                    for (l, row) in slot.inside[t].iter().enumerate() {
+                        let h = face_half_space(&lay.envelope, l);
+                        set_big_m(miqp, *row, 0.0, max_over(&loaded.forward[t + 1], &h) + 1.0)?;
+                    }
+                    miqp.fix_binary(z, false)?;
+                }
+            }
+            miqp.set_rhs(slot.at_least, if required { -1.0 } else { 0.0 })?;
+        }
 
-    /// Loads target slot `k` (or switches it off); returns the constant its skip cost adds.
-    fn load_target(&mut self, k: usize, target: Option<&Target>) -> Result<f64, WindowError> {
-        let n = self.config.steps;
-        let slot = self.targets[k].clone();
-        let mut reachable = false;
-        for t in 1..=n {
-            let z = slot.visits[t - 1];
-            self.miqp.unfix_binary(z)?;
-            let b = self.reach[t];
-            let Some(target) = target else {
-                for (l, row) in slot.inside[t - 1].iter().enumerate() {
-                    let h = face_half_space(&self.envelope, l);
-                    self.set_big_m(*row, 0.0, max_over(&b, &h) + 1.0)?;
-                }
-                self.miqp.fix_binary(z, false)?;
-                self.miqp.set_linear_cost(z, 0.0)?;
-                continue;
-            };
-            let hs = target.region.half_spaces();
-            for (row, h) in slot.inside[t - 1].iter().zip(&hs) {
-                // Inside across face l: alpha' p + M z <= b + M.
-                let m = (max_over(&b, h) - h.offset).max(0.0);
-                self.set_big_m(*row, m, h.offset + m)?;
-            }
-            let here = (0..3)
-                .all(|i| b.min[i] <= target.region.max[i] && target.region.min[i] <= b.max[i]);
-            let allowed = here && (target.mode != TargetMode::Terminal || t == n);
-            reachable |= allowed;
-            if !allowed {
-                self.miqp.fix_binary(z, false)?;
-            }
-            let cost = match target.mode {
-                TargetMode::Optional { skip_cost } => -skip_cost,
-                TargetMode::Required | TargetMode::Terminal => 0.0,
-            };
-            self.miqp.set_linear_cost(z, cost)?;
-        }
-        let (required, skip) = match target.map(|t| t.mode) {
-            None => (false, 0.0),
-            Some(TargetMode::Optional { skip_cost }) => (false, skip_cost),
-            Some(TargetMode::Required | TargetMode::Terminal) => (true, 0.0),
+        let in_reach = lay.presolve(loaded, &mut self.root, miqp)?;
+        let binaries = lay.binaries().count();
+        let free = lay
+            .binaries()
+            .filter(|&z| miqp.bounds(z).is_ok_and(|(lo, hi)| lo < hi))
+            .count();
+        self.stats = PresolveStats {
+            binaries,
+            free_binaries: free,
+            obstacles_in_reach: in_reach,
         };
-        if required && !reachable {
-            return Err(WindowError::TargetOutOfReach(k));
-        }
-        self.miqp
-            .set_rhs(slot.at_least, if required { -1.0 } else { 0.0 })?;
-        Ok(skip)
-    }
-
-    /// Sets a big-M row to `sign alpha' p + m x <= rhs`.
-    fn set_big_m(&mut self, row: BigMRow, m: f64, rhs: f64) -> Result<(), WindowError> {
-        self.miqp.set_coefficient(row.row, row.binary, m)?;
-        self.miqp.set_rhs(row.row, rhs)?;
-        Ok(())
+        Ok(self.stats)
     }
 
     /// Reads a solution vector of [`miqp`](Self::miqp) into `plan`, with `x_0` the
     /// window's measured state.
     pub fn read_plan(&self, x: &[f64], x0: &State, plan: &mut WindowPlan) {
-        let n = self.config.steps;
+        let n = self.layout.config.steps;
         let at = |ids: &[VarId; 3]| {
             Vector3::new(x[ids[0].index()], x[ids[1].index()], x[ids[2].index()])
         };
         plan.states[0] = *x0;
         for t in 1..=n {
             plan.states[t] = State {
-                position_m: at(&self.p[t]),
-                velocity_mps: at(&self.v[t]),
+                position_m: at(&self.layout.p[t]),
+                velocity_mps: at(&self.layout.v[t]),
             };
         }
         for t in 0..n {
-            plan.inputs_n[t] = at(&self.u[t]);
+            plan.inputs_n[t] = at(&self.layout.u[t]);
         }
-        for (visit, slot) in plan.visits.iter_mut().zip(&self.targets) {
+        for (visit, slot) in plan.visits.iter_mut().zip(&self.layout.targets) {
             *visit = slot
                 .visits
                 .iter()
@@ -666,18 +647,21 @@ impl Window {
         inputs: &WindowInputs<'_>,
         out: &mut [f64],
     ) -> Option<()> {
-        let n = self.config.steps;
+        let n = self.layout.config.steps;
         out.iter_mut().for_each(|x| *x = 0.0);
         plan.states[0] = inputs.state;
         for t in 0..n {
-            plan.states[t + 1] = self.dynamics.step(&plan.states[t], &plan.inputs_n[t]);
+            plan.states[t + 1] = self
+                .layout
+                .dynamics
+                .step(&plan.states[t], &plan.inputs_n[t]);
             for i in 0..3 {
-                out[self.u[t][i].index()] = plan.inputs_n[t][i];
-                out[self.p[t + 1][i].index()] = plan.states[t + 1].position_m[i];
-                out[self.v[t + 1][i].index()] = plan.states[t + 1].velocity_mps[i];
+                out[self.layout.u[t][i].index()] = plan.inputs_n[t][i];
+                out[self.layout.p[t + 1][i].index()] = plan.states[t + 1].position_m[i];
+                out[self.layout.v[t + 1][i].index()] = plan.states[t + 1].velocity_mps[i];
             }
         }
-        for (s, steps) in self.obstacles.iter().enumerate() {
+        for (s, steps) in self.layout.obstacles.iter().enumerate() {
             let Some(obstacle) = inputs.obstacles.get(s) else {
                 continue;
             };
@@ -703,7 +687,7 @@ impl Window {
         // Each target at the first step, no earlier than the previous target's, where the plan
         // is inside it and the presolve allows a visit.
         let mut earliest = 1;
-        for (slot, target) in self.targets.iter().zip(inputs.targets) {
+        for (slot, target) in self.layout.targets.iter().zip(inputs.targets) {
             let visit = (earliest..=n).find(|&t| {
                 let free = self
                     .miqp
@@ -723,23 +707,32 @@ impl Window {
         Some(())
     }
 
-    /// Branching priorities that follow time: a binary of step `t` gets `N + 1 - t`, so the
-    /// search settles the plan's first steps (where the reachable boxes are small and the
-    /// relaxation tight) before its last; at one step, target visits before obstacle faces.
+    /// Branching priorities: the visits first, target by target in visit order and each in
+    /// time order, then the faces in time order (a face of step `t` gets `N + 1 - t`). Fixing
+    /// a visit lets the node presolve confine every position to what the visit allows (see
+    /// [`Structure`]), which settles most faces; among the faces, the plan's first steps
+    /// (where the boxes are small and the relaxation tight) come before its last.
     pub fn branch_priorities(&self) -> impl Iterator<Item = (VarId, u32)> + '_ {
-        let n = self.config.steps as u32;
-        let faces = self.obstacles.iter().flat_map(move |steps| {
+        let n = self.layout.config.steps as u32;
+        let faces = self.layout.obstacles.iter().flat_map(move |steps| {
             steps
                 .iter()
                 .enumerate()
-                .flat_map(move |(i, st)| st.faces.iter().map(move |&a| (a, 2 * (n - i as u32))))
+                .flat_map(move |(i, st)| st.faces.iter().map(move |&a| (a, n - i as u32)))
         });
-        let visits = self.targets.iter().flat_map(move |slot| {
-            slot.visits
-                .iter()
-                .enumerate()
-                .map(move |(i, &z)| (z, 2 * (n - i as u32) + 1))
-        });
+        let slots = self.layout.targets.len() as u32;
+        let visits = self
+            .layout
+            .targets
+            .iter()
+            .enumerate()
+            .flat_map(move |(k, slot)| {
+                let base = (slots - k as u32) * (n + 1);
+                slot.visits
+                    .iter()
+                    .enumerate()
+                    .map(move |(i, &z)| (z, base + (n - i as u32)))
+            });
         faces.chain(visits)
     }
 
@@ -750,7 +743,7 @@ impl Window {
 
     /// The structure's sizes.
     pub fn config(&self) -> WindowConfig {
-        self.config
+        self.layout.config
     }
 
     /// The constant the MIQP's objective leaves out: the window's cost is the MIQP objective
@@ -764,9 +757,373 @@ impl Window {
         self.stats
     }
 
-    /// The reachable boxes `B_0..B_N` of the current window.
+    /// The boxes `B_0..B_N` holding the positions in the current window: reachable from
+    /// `x_0`, and shrunk to what the visits the window must make allow.
     pub fn reachable(&self) -> &[Cuboid] {
-        &self.reach
+        &self.root.boxes
+    }
+}
+
+impl Layout {
+    /// Every face and visit binary.
+    fn binaries(&self) -> impl Iterator<Item = VarId> + '_ {
+        self.obstacles
+            .iter()
+            .flat_map(|steps| steps.iter().flat_map(|st| st.faces))
+            .chain(self.targets.iter().flat_map(|t| t.visits.iter().copied()))
+    }
+
+    /// The presolve, taking the binaries `miqp` has fixed as given (none at the root of a
+    /// window, the branching decisions at a node):
+    ///
+    /// 1. the boxes start as those reachable from `x_0`; a face fixed on confines both ends of
+    ///    its step beyond it;
+    /// 2. a visit of target `k` is possible at step `t` when its binary is not fixed off and
+    ///    `B_t` meets the region (the goal only at step `N`; a visit fixed on is the only
+    ///    one); target `k + 1` comes at least `delta_k` steps after target `k`
+    ///    ([`steps_between`](Self::steps_between)), and a required `k + 1` leaves room for
+    ///    `k` before it;
+    /// 3. the boxes shrink to the positions from which every target that must be visited
+    ///    (required, fixed on, or before one of those: targets are visited in order) can be
+    ///    in its window, and to each other's reach at `v_max dT` per step; steps 2 and 3 run
+    ///    twice, since tighter boxes narrow the windows;
+    /// 4. the positions get the boxes as bounds, every big-M row the smallest `M` valid over
+    ///    them; faces no point of a step's boxes lies beyond are fixed off, a face every point
+    ///    lies beyond is fixed on (unless the step has one on already), visits outside their
+    ///    window are fixed off.
+    ///
+    /// Everything derived holds for every feasible point with the given fixings, so the
+    /// optimum over them is unchanged. Returns the obstacle slots that constrain some step;
+    /// an error when the fixings (or the data) leave no feasible point.
+    fn presolve(
+        &self,
+        loaded: &Loaded,
+        derived: &mut Derived,
+        miqp: &mut Miqp,
+    ) -> Result<usize, WindowError> {
+        let n = self.config.steps;
+        let boxes = &mut derived.boxes;
+        boxes.copy_from_slice(&loaded.forward);
+        let bounds = |miqp: &Miqp, v: VarId| miqp.bounds(v).unwrap_or((0.0, 1.0));
+
+        // 1. Faces fixed on.
+        for (s, (steps, obstacle)) in self.obstacles.iter().zip(&loaded.obstacles).enumerate() {
+            let Some(obstacle) = obstacle else {
+                continue;
+            };
+            let hs = obstacle.half_spaces();
+            for (i, step) in steps.iter().enumerate() {
+                let on = step.faces.iter().position(|&a| bounds(miqp, a).0 > 0.5);
+                let Some(l) = on else {
+                    continue;
+                };
+                let start_ok = if i == 0 {
+                    hs[l].excess(&loaded.p0) >= 0.0
+                } else {
+                    beyond(&mut boxes[i], &hs[l])
+                };
+                if !start_ok || !beyond(&mut boxes[i + 1], &hs[l]) {
+                    return Err(WindowError::Blocked(s, i + 1));
+                }
+            }
+        }
+
+        // 2 and 3. Visit windows and boxes.
+        let step = step_bounds(&self.dynamics);
+        let targets = &loaded.targets;
+        let slots = targets.iter().take_while(|t| t.is_some()).count();
+        let target = |k: usize| targets[k].as_ref().expect("a loaded slot");
+        let must = &mut derived.must[..slots];
+        for k in (0..slots).rev() {
+            let fixed_on = self.targets[k]
+                .visits
+                .iter()
+                .any(|&z| bounds(miqp, z).0 > 0.5);
+            let later = must.get(k + 1).copied().unwrap_or(false);
+            must[k] = later || fixed_on || !matches!(target(k).mode, TargetMode::Optional { .. });
+        }
+        let windows = &mut derived.windows;
+        windows.iter_mut().for_each(|w| *w = None);
+        for round in 0..2 {
+            for (k, window) in windows.iter_mut().enumerate().take(slots) {
+                let region = &target(k).region;
+                let terminal = target(k).mode == TargetMode::Terminal;
+                let visits = &self.targets[k].visits;
+                let allowed = |t: &usize| {
+                    let b = &boxes[*t];
+                    let meets =
+                        (0..3).all(|i| b.min[i] <= region.max[i] && region.min[i] <= b.max[i]);
+                    meets && (!terminal || *t == n) && bounds(miqp, visits[*t - 1]).1 > 0.5
+                };
+                let on = (1..=n).find(|&t| bounds(miqp, visits[t - 1]).0 > 0.5);
+                let found = match on {
+                    Some(t) => allowed(&t).then_some((t, t)),
+                    None => (1..=n).find(allowed).zip((1..=n).rev().find(allowed)),
+                };
+                *window = match (round, *window, found) {
+                    (0, _, found) => found,
+                    (_, Some((e, l)), Some((e2, l2))) => {
+                        let (e, l) = (e.max(e2), l.min(l2));
+                        (e <= l).then_some((e, l))
+                    }
+                    _ => None,
+                };
+            }
+            for k in 1..slots {
+                let delta = self.steps_between(&target(k - 1).region, &target(k).region);
+                windows[k] = match (windows[k - 1], windows[k]) {
+                    (Some((e0, _)), Some((e1, l1))) => {
+                        let e = e1.max(e0 + delta);
+                        (e <= l1).then_some((e, l1))
+                    }
+                    // Visited only after the previous one, which cannot be.
+                    _ => None,
+                };
+            }
+            for k in (0..slots.saturating_sub(1)).rev() {
+                if !must[k + 1] {
+                    continue;
+                }
+                let delta = self.steps_between(&target(k).region, &target(k + 1).region);
+                windows[k] = match (windows[k], windows[k + 1]) {
+                    (Some((e0, l0)), Some((_, l1))) => {
+                        let l = l0.min(l1.saturating_sub(delta));
+                        (e0 <= l).then_some((e0, l))
+                    }
+                    _ => None,
+                };
+            }
+            for k in 0..slots {
+                if !must[k] {
+                    continue;
+                }
+                let Some((first, last)) = windows[k] else {
+                    return Err(WindowError::TargetOutOfReach(k));
+                };
+                if !confine_to_visit(boxes, &target(k).region, first, last, &step) {
+                    return Err(WindowError::TargetOutOfReach(k));
+                }
+            }
+            if !sweep(boxes, &step) {
+                return Err(WindowError::TargetOutOfReach(0));
+            }
+        }
+
+        // 4. Bounds, big-M values and fixings.
+        for (p, b) in self.p.iter().zip(boxes.iter()).skip(1) {
+            for (i, &var) in p.iter().enumerate() {
+                miqp.set_bounds(var, b.min[i], b.max[i])?;
+            }
+        }
+        let mut in_reach = 0;
+        for (s, (steps, obstacle)) in self.obstacles.iter().zip(&loaded.obstacles).enumerate() {
+            let Some(obstacle) = obstacle else {
+                continue;
+            };
+            let hs = obstacle.half_spaces();
+            let mut constrains = false;
+            for (i, step) in steps.iter().enumerate() {
+                let t = i + 1;
+                let mut usable = [false; 6];
+                let mut free_face = None;
+                for (l, h) in hs.iter().enumerate() {
+                    // Outside across face l: alpha' p >= b, i.e. -alpha' p + M a <= M - b.
+                    let (start_ok, start_always) = if t == 1 {
+                        let ok = h.excess(&loaded.p0) >= 0.0;
+                        (ok, ok)
+                    } else {
+                        let b = &boxes[t - 1];
+                        (max_over(b, h) >= h.offset, min_over(b, h) >= h.offset)
+                    };
+                    let end = &boxes[t];
+                    let (end_ok, end_always) =
+                        (max_over(end, h) >= h.offset, min_over(end, h) >= h.offset);
+                    usable[l] = start_ok && end_ok;
+                    if start_always && end_always && free_face.is_none() {
+                        free_face = Some(l);
+                    }
+                    if t == 1 {
+                        // p_0 is data: the row is 0 a <= 0 (the face is usable or fixed off).
+                        set_big_m(miqp, step.at_start[l], 0.0, 0.0)?;
+                    } else {
+                        let m = (h.offset - min_over(&boxes[t - 1], h)).max(0.0);
+                        set_big_m(miqp, step.at_start[l], m, m - h.offset)?;
+                    }
+                    let m = (h.offset - min_over(end, h)).max(0.0);
+                    set_big_m(miqp, step.at_end[l], m, m - h.offset)?;
+                }
+                let on = step.faces.iter().position(|&a| bounds(miqp, a).0 > 0.5);
+                match (on, free_face) {
+                    (Some(l), _) if !usable[l] => return Err(WindowError::Blocked(s, t)),
+                    (Some(_), _) => {}
+                    (None, Some(f)) => {
+                        for (l, &a) in step.faces.iter().enumerate() {
+                            miqp.fix_binary(a, l == f)?;
+                        }
+                    }
+                    (None, None) => {
+                        let mut any = false;
+                        for (&a, &ok) in step.faces.iter().zip(&usable) {
+                            if !ok {
+                                miqp.fix_binary(a, false)?;
+                            }
+                            any |= ok && bounds(miqp, a).1 > 0.5;
+                        }
+                        if !any {
+                            return Err(WindowError::Blocked(s, t));
+                        }
+                        constrains = true;
+                    }
+                }
+            }
+            in_reach += usize::from(constrains);
+        }
+        for (k, slot) in self.targets.iter().enumerate().take(slots) {
+            let region = &target(k).region;
+            let hs = region.half_spaces();
+            for (i, &z) in slot.visits.iter().enumerate() {
+                let t = i + 1;
+                for (row, h) in slot.inside[i].iter().zip(&hs) {
+                    // Inside across face l: alpha' p + M z <= b + M.
+                    let m = (max_over(&boxes[t], h) - h.offset).max(0.0);
+                    set_big_m(miqp, *row, m, h.offset + m)?;
+                }
+                let inside = windows[k].is_some_and(|(first, last)| (first..=last).contains(&t));
+                if !inside {
+                    if bounds(miqp, z).0 > 0.5 {
+                        return Err(WindowError::TargetOutOfReach(k));
+                    }
+                    miqp.fix_binary(z, false)?;
+                }
+            }
+            if must[k] && windows[k].is_none() {
+                return Err(WindowError::TargetOutOfReach(k));
+            }
+        }
+        Ok(in_reach)
+    }
+
+    /// The fewest steps between a visit of region `a` and one of region `b`: positions move
+    /// by at most `v_max dT` per step on each axis.
+    fn steps_between(&self, a: &Cuboid, b: &Cuboid) -> usize {
+        let v = &self.dynamics.velocity_mps;
+        let steps = (0..3)
+            .map(|i| {
+                let gap = (b.min[i] - a.max[i]).max(a.min[i] - b.max[i]).max(0.0);
+                let speed = v.max[i].abs().max(v.min[i].abs()) * self.dynamics.dt_s;
+                gap / speed
+            })
+            .fold(0.0, f64::max);
+        // A gap of exactly k steps at full speed is reachable in k steps.
+        (steps - 1e-9).ceil().max(0.0) as usize
+    }
+}
+
+/// Shrinks `b` to the points beyond face `h` (`alpha' p >= b` for an axis normal); false if
+/// none is.
+fn beyond(b: &mut Cuboid, h: &HalfSpace) -> bool {
+    for i in 0..3 {
+        if h.normal[i] > 0.5 {
+            b.min[i] = b.min[i].max(h.offset);
+        } else if h.normal[i] < -0.5 {
+            b.max[i] = b.max[i].min(-h.offset);
+        }
+    }
+    (0..3).all(|i| b.min[i] <= b.max[i] + 1e-9)
+}
+
+/// Sets a big-M row to `sign alpha' p + m x <= rhs`.
+fn set_big_m(miqp: &mut Miqp, row: BigMRow, m: f64, rhs: f64) -> Result<(), WindowError> {
+    miqp.set_coefficient(row.row, row.binary, m)?;
+    miqp.set_rhs(row.row, rhs)?;
+    Ok(())
+}
+
+/// How far a relaxation's position may lie on the wrong side of a face or a target's boundary
+/// for [`Window`]'s rounding to accept it (well inside branch-and-bound's feasibility
+/// tolerance).
+const ROUNDING_SLACK_M: f64 = 1e-7;
+
+impl Structure for Window {
+    const PRESOLVES_NODES: bool = true;
+    const UP_FIRST: bool = true;
+
+    /// The window's presolve ([`Window::update`]) again, with the node's fixings taken as
+    /// given.
+    fn presolve_node(&mut self, node: &mut Miqp) -> bool {
+        self.layout
+            .presolve(&self.loaded, &mut self.node, node)
+            .is_ok()
+    }
+
+    /// Keeps the relaxation's states and inputs and chooses binaries to match: per obstacle
+    /// and step, of the faces the presolve left usable, the one both ends of the segment lie
+    /// furthest beyond (none beyond: no candidate); per target, in order, the first step at
+    /// or after the previous target's where the position is inside it (an optional target
+    /// the path misses is skipped, and so are the targets after it).
+    fn round(&mut self, x: &[f64], out: &mut [f64]) -> bool {
+        let n = self.layout.config.steps;
+        out.copy_from_slice(x);
+        let position = |t: usize| {
+            if t == 0 {
+                self.loaded.p0
+            } else {
+                let ids = &self.layout.p[t];
+                Point::new(x[ids[0].index()], x[ids[1].index()], x[ids[2].index()])
+            }
+        };
+        let bounds = |v: VarId| self.miqp.bounds(v).unwrap_or((0.0, 0.0));
+        for (steps, obstacle) in self.layout.obstacles.iter().zip(&self.loaded.obstacles) {
+            let Some(obstacle) = obstacle else {
+                continue;
+            };
+            let hs = obstacle.half_spaces();
+            for (i, step) in steps.iter().enumerate() {
+                let (a, b) = (position(i), position(i + 1));
+                let mut best: Option<(usize, f64)> = None;
+                for (l, &face) in step.faces.iter().enumerate() {
+                    let (lo, hi) = bounds(face);
+                    if lo > 0.5 {
+                        best = Some((l, f64::INFINITY));
+                        break;
+                    }
+                    let clear = hs[l].excess(&a).min(hs[l].excess(&b));
+                    if hi > 0.5 && best.is_none_or(|(_, c)| clear > c) {
+                        best = Some((l, clear));
+                    }
+                }
+                let Some((chosen, _)) = best.filter(|(_, c)| *c >= -ROUNDING_SLACK_M) else {
+                    return false;
+                };
+                for (l, &face) in step.faces.iter().enumerate() {
+                    out[face.index()] = f64::from(u8::from(l == chosen));
+                }
+            }
+        }
+        let mut earliest = Some(1);
+        for (slot, target) in self.layout.targets.iter().zip(&self.loaded.targets) {
+            for z in &slot.visits {
+                out[z.index()] = 0.0;
+            }
+            let Some(target) = target else {
+                continue;
+            };
+            let region = target.region.inflated(ROUNDING_SLACK_M);
+            let visit = earliest.and_then(|first| {
+                (first..=n).find(|&t| {
+                    bounds(slot.visits[t - 1]).1 > 0.5 && region.contains_closed(&position(t))
+                })
+            });
+            match (visit, target.mode) {
+                (Some(t), _) => {
+                    out[slot.visits[t - 1].index()] = 1.0;
+                    earliest = Some(t);
+                }
+                (None, TargetMode::Optional { .. }) => earliest = None,
+                (None, _) => return false,
+            }
+        }
+        true
     }
 }
 

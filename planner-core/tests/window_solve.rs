@@ -1,9 +1,10 @@
 //! Windows solved end to end by branch-and-bound: the anchor window of DESIGN.md §7 against
 //! the optimum three independent solvers agree on, obstacle avoidance checked between
-//! samples, infeasibility reported as such, and the shifted plan as incumbent.
+//! samples, infeasibility reported as such, the shifted plan as incumbent, and the window's
+//! node presolve and rounding (`solve_with`) against the plain search on varied windows.
 
 use nalgebra::Vector3;
-use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Status, StdClock};
+use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Outcome, Status, StdClock};
 use planner_core::dynamics::{Bounds3, Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::window::{
@@ -83,22 +84,36 @@ impl Anchor {
     }
 }
 
-/// Solves a window; returns the status, the window's cost (MIQP objective + offset) and plan.
+/// Solves a window with its structure; returns the status, the window's cost (MIQP objective
+/// + offset) and plan.
 fn solve(
-    window: &Window,
+    window: &mut Window,
     inputs: &WindowInputs<'_>,
     incumbent: Option<&[f64]>,
 ) -> (Status, f64, WindowPlan) {
-    let mut bnb = BranchAndBound::new(window.miqp(), BnbSettings::default()).unwrap();
-    for (var, priority) in window.branch_priorities() {
-        bnb.set_branch_priority(var, priority).unwrap();
-    }
-    let out = bnb.solve(incumbent, &StdClock::new(), &exact()).clone();
+    let (out, _) = search(window, incumbent, true);
     let mut plan = WindowPlan::with_capacity(window.config());
     if let Some(x) = out.solution() {
         window.read_plan(x, &inputs.state, &mut plan);
     }
     (out.status, out.objective + window.objective_offset(), plan)
+}
+
+/// Branch-and-bound on a window, with its structure (`solve_with`) or without (`solve`);
+/// the outcome and the nodes it took.
+fn search(window: &mut Window, incumbent: Option<&[f64]>, structured: bool) -> (Outcome, u64) {
+    let mut bnb = BranchAndBound::new(window.miqp(), BnbSettings::default()).unwrap();
+    for (var, priority) in window.branch_priorities() {
+        bnb.set_branch_priority(var, priority).unwrap();
+    }
+    let clock = StdClock::new();
+    let out = if structured {
+        bnb.solve_with(incumbent, &clock, &exact(), window).clone()
+    } else {
+        bnb.solve(incumbent, &clock, &exact()).clone()
+    };
+    let nodes = out.nodes;
+    (out, nodes)
 }
 
 /// The plan flown by the model between samples, checked at 1000 points per step.
@@ -128,7 +143,7 @@ fn anchor_window_n10_matches_the_peers_optimum() {
     let stats = window.update(&inputs).unwrap();
     assert_eq!(stats.binaries, 80);
     assert!(stats.free_binaries < stats.binaries);
-    let (status, cost, plan) = solve(&window, &inputs, None);
+    let (status, cost, plan) = solve(&mut window, &inputs, None);
     assert_eq!(status, Status::Optimal);
     // Gurobi 14, SCIP and DAQP agree on 23459.30 (DESIGN.md §7).
     assert!(
@@ -143,6 +158,128 @@ fn anchor_window_n10_matches_the_peers_optimum() {
     );
     assert_clear(&plan, &anchor.building[0]);
     assert!(plan.states[10].velocity_mps.norm() < 1e-6);
+}
+
+#[test]
+fn anchor_windows_n15_n20_match_the_peers_optima_in_few_nodes() {
+    let anchor = Anchor::new();
+    // Gurobi 14, SCIP and DAQP agree on 23471.44 (N = 15) and 23471.70 (N = 20).
+    for (steps, optimum) in [(15, 23471.44), (20, 23471.70)] {
+        let config = WindowConfig {
+            steps,
+            obstacles: 1,
+            targets: 2,
+        };
+        let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+        let inputs = anchor.inputs();
+        window.update(&inputs).unwrap();
+        let (out, nodes) = search(&mut window, None, true);
+        let cost = out.objective + window.objective_offset();
+        assert_eq!(out.status, Status::Optimal, "N = {steps}");
+        assert!((cost - optimum).abs() < 0.01, "N = {steps}: cost {cost}");
+        // The node presolve settles the window within a few dozen nodes (it took tens of
+        // thousands without it).
+        assert!(nodes <= 100, "N = {steps}: {nodes} nodes");
+        let mut plan = WindowPlan::with_capacity(config);
+        window.read_plan(out.solution().unwrap(), &inputs.state, &mut plan);
+        assert_clear(&plan, &anchor.building[0]);
+        assert_eq!(plan.visits[0], Some(2));
+    }
+}
+
+/// Windows of every kind: starts at rest and moving, one or two obstacles, required,
+/// optional and terminal targets.
+fn varied_windows() -> Vec<(State, [Cuboid; 2], Vec<Target>)> {
+    let building = Cuboid::new(Point::new(70.0, 70.0, 0.0), Point::new(130.0, 130.0, 60.0))
+        .unwrap()
+        .inflated(5.0);
+    let tower = Cuboid::new(Point::new(20.0, 40.0, 0.0), Point::new(45.0, 60.0, 40.0)).unwrap();
+    let required = |c, side| Target {
+        region: cube(c, side),
+        mode: TargetMode::Required,
+    };
+    let optional = |c, side, skip_cost| Target {
+        region: cube(c, side),
+        mode: TargetMode::Optional { skip_cost },
+    };
+    let moving = |p: Point, v: Vector3<f64>| State {
+        position_m: p,
+        velocity_mps: v,
+    };
+    vec![
+        (
+            State::at_rest(Point::new(100.0, 40.0, 10.0)),
+            [building, tower],
+            vec![required(Point::new(60.0, 55.0, 10.0), 6.0)],
+        ),
+        (
+            moving(Point::new(100.0, 45.0, 20.0), Vector3::new(-8.0, 3.0, 0.0)),
+            [building, tower],
+            vec![
+                optional(Point::new(55.0, 50.0, 20.0), 6.0, 3000.0),
+                required(Point::new(50.0, 80.0, 15.0), 6.0),
+            ],
+        ),
+        (
+            moving(Point::new(140.0, 60.0, 30.0), Vector3::new(0.0, 10.0, 0.0)),
+            [building, tower],
+            vec![
+                required(Point::new(145.0, 100.0, 30.0), 5.0),
+                Target {
+                    region: cube(Point::new(140.0, 140.0, 25.0), 10.0),
+                    mode: TargetMode::Terminal,
+                },
+            ],
+        ),
+        (
+            State::at_rest(Point::new(30.0, 20.0, 10.0)),
+            [building, tower],
+            vec![
+                optional(Point::new(15.0, 70.0, 10.0), 5.0, 500.0),
+                optional(Point::new(60.0, 75.0, 12.0), 5.0, 20000.0),
+            ],
+        ),
+    ]
+}
+
+#[test]
+fn node_presolve_and_rounding_keep_the_optimum() {
+    let config = WindowConfig {
+        steps: 7,
+        obstacles: 2,
+        targets: 2,
+    };
+    let d = paper_dynamics();
+    let mut window = Window::new(config, &d, &envelope(), UNIT).unwrap();
+    for (i, (state, obstacles, targets)) in varied_windows().into_iter().enumerate() {
+        let aim = targets.last().unwrap().region.center();
+        let inputs = WindowInputs {
+            state,
+            last_input_n: d.hover_input_n(),
+            targets: &targets,
+            obstacles: &obstacles,
+            aim,
+        };
+        window.update(&inputs).unwrap();
+        let (plain, plain_nodes) = search(&mut window, None, false);
+        let (structured, nodes) = search(&mut window, None, true);
+        assert_eq!(plain.status, structured.status, "window {i}");
+        if plain.status == Status::Optimal {
+            let (a, b) = (plain.objective, structured.objective);
+            assert!(
+                (a - b).abs() <= 1e-6 * a.abs().max(1.0),
+                "window {i}: plain {a} vs structured {b}"
+            );
+            assert!(
+                window.miqp().violation(structured.solution().unwrap()).rows <= 1e-6,
+                "window {i}"
+            );
+        }
+        eprintln!(
+            "window {i}: {:?}, {plain_nodes} nodes plain, {nodes} with the structure",
+            plain.status
+        );
+    }
 }
 
 #[test]
@@ -170,7 +307,7 @@ fn obstacle_at_full_speed_is_never_cut() {
     };
     let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
     window.update(&inputs).unwrap();
-    let (status, _, plan) = solve(&window, &inputs, None);
+    let (status, _, plan) = solve(&mut window, &inputs, None);
     assert_eq!(status, Status::Optimal);
     assert!(plan.visits[0].is_some());
     assert_clear(&plan, &wall[0]);
@@ -207,7 +344,7 @@ fn a_window_whose_every_path_is_blocked_is_infeasible() {
     };
     let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
     window.update(&inputs).unwrap();
-    let (status, _, _) = solve(&window, &inputs, None);
+    let (status, _, _) = solve(&mut window, &inputs, None);
     assert_eq!(status, Status::Infeasible);
     // A target out of reach of every step is refused before any solve.
     let far = [Target {
@@ -237,7 +374,7 @@ fn the_shifted_plan_is_never_beaten_by_a_worse_one() {
     let mut window = Window::new(config, &d, &envelope(), UNIT).unwrap();
     let first = anchor.inputs();
     window.update(&first).unwrap();
-    let (_, _, mut plan) = solve(&window, &first, None);
+    let (_, _, mut plan) = solve(&mut window, &first, None);
     // Fly the first input, then plan again from there with the shifted plan as incumbent.
     let state = d.step(&first.state, &plan.inputs_n[0]);
     let last = plan.inputs_n[0];
@@ -256,7 +393,7 @@ fn the_shifted_plan_is_never_beaten_by_a_worse_one() {
     let violation = window.miqp().violation(&x);
     assert!(violation.rows < 1e-5, "{violation:?}");
     let shifted_cost = window.miqp().objective(&x) + window.objective_offset();
-    let (status, cost, _) = solve(&window, &second, Some(&x));
+    let (status, cost, _) = solve(&mut window, &second, Some(&x));
     assert_eq!(status, Status::Optimal);
     assert!(
         cost <= shifted_cost + 1e-6,

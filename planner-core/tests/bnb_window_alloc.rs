@@ -1,0 +1,208 @@
+//! A rolling-horizon window allocates nothing after its first solve: updating it with a new
+//! state, loading the data into branch-and-bound and searching with the window's node
+//! presolve and rounding leave only clarabel's small allocate-and-free per QP solve.
+//!
+//! A counting global allocator sees every allocation of the process, so this file holds a
+//! single test, and the allocator counts only on the test's own thread.
+
+use core::cell::Cell;
+use core::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+use nalgebra::Vector3;
+use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Status, StdClock};
+use planner_core::dynamics::{Bounds3, Dynamics, State};
+use planner_core::geometry::{Cuboid, Point};
+use planner_core::window::{
+    Target, TargetMode, Window, WindowConfig, WindowInputs, WindowPlan, WindowWeights,
+};
+use std::alloc::{GlobalAlloc, Layout, System};
+
+/// Counts allocations and tracks live and peak bytes of the threads that ask for it.
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+static LIVE: AtomicUsize = AtomicUsize::new(0);
+static PEAK: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Whether this thread's heap traffic is counted (a const initialiser: no allocation).
+    static COUNTED: Cell<bool> = const { Cell::new(false) };
+}
+
+fn counted() -> bool {
+    COUNTED.try_with(Cell::get).unwrap_or(false)
+}
+
+fn grew(bytes: usize) {
+    if !counted() {
+        return;
+    }
+    ALLOCATIONS.fetch_add(1, Relaxed);
+    let live = LIVE.fetch_add(bytes, Relaxed) + bytes;
+    PEAK.fetch_max(live, Relaxed);
+}
+
+// SAFETY: every call is forwarded to `System` unchanged; the counters only observe.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: same contract as the caller's.
+        let p = unsafe { System.alloc(layout) };
+        if !p.is_null() {
+            grew(layout.size());
+        }
+        p
+    }
+
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        // SAFETY: same contract as the caller's.
+        let p = unsafe { System.alloc_zeroed(layout) };
+        if !p.is_null() {
+            grew(layout.size());
+        }
+        p
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(ptr, layout) };
+        if counted() {
+            LIVE.fetch_sub(layout.size(), Relaxed);
+        }
+    }
+
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        // SAFETY: same contract as the caller's.
+        let p = unsafe { System.realloc(ptr, layout, new_size) };
+        if !p.is_null() && counted() {
+            LIVE.fetch_sub(layout.size(), Relaxed);
+            grew(new_size);
+        }
+        p
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// Allocations so far and bytes live now; resets the peak to the live bytes.
+fn checkpoint() -> (usize, usize) {
+    let live = LIVE.load(Relaxed);
+    PEAK.store(live, Relaxed);
+    (ALLOCATIONS.load(Relaxed), live)
+}
+
+fn paper_dynamics() -> Dynamics {
+    Dynamics {
+        mass_kg: 3.35,
+        drag: 0.2,
+        dt_s: 1.0,
+        input_n: Bounds3 {
+            min: Vector3::new(-35.0, -35.0, -10.0),
+            max: Vector3::new(35.0, 35.0, 35.0),
+        },
+        velocity_mps: Bounds3::symmetric(15.0),
+    }
+}
+
+fn cube(c: Point, side: f64) -> Cuboid {
+    Cuboid::new(c - Point::repeat(side / 2.0), c + Point::repeat(side / 2.0)).unwrap()
+}
+
+#[test]
+fn window_updates_and_solves_allocate_only_inside_clarabel() {
+    COUNTED.set(true);
+    let d = paper_dynamics();
+    let envelope = Cuboid::new(
+        Point::new(-500.0, -500.0, 0.0),
+        Point::new(500.0, 500.0, 100.0),
+    )
+    .unwrap();
+    let config = WindowConfig {
+        steps: 10,
+        obstacles: 2,
+        targets: 3,
+    };
+    let weights = WindowWeights {
+        path_error: 1.0,
+        input_fluctuation: 1.0,
+    };
+    // The anchor window of DESIGN.md §7, then windows along its plan and others with fewer
+    // slots used (switched-off slots are data too).
+    let building = Cuboid::new(Point::new(70.0, 70.0, 0.0), Point::new(130.0, 130.0, 60.0))
+        .unwrap()
+        .inflated(5.0);
+    let obstacles = [building];
+    let targets = [
+        Target {
+            region: cube(Point::new(100.0, 43.0, 10.0), 5.4),
+            mode: TargetMode::Required,
+        },
+        Target {
+            region: cube(Point::new(43.0, 100.0, 10.0), 5.4),
+            mode: TargetMode::Required,
+        },
+    ];
+    let optional = [Target {
+        region: cube(Point::new(43.0, 100.0, 10.0), 5.4),
+        mode: TargetMode::Optional { skip_cost: 2000.0 },
+    }];
+    let inputs = |state, targets, obstacles| WindowInputs {
+        state,
+        last_input_n: d.hover_input_n(),
+        targets,
+        obstacles,
+        aim: Point::new(43.0, 100.0, 10.0),
+    };
+    let start = State::at_rest(Point::new(100.0, 40.0, 10.0));
+    let first = inputs(start, &targets, &obstacles);
+    let mut window = Window::new(config, &d, &envelope, weights).expect("window");
+    window.update(&first).expect("feasible");
+    let mut bnb = BranchAndBound::new(window.miqp(), BnbSettings::default()).expect("solver");
+    for (var, priority) in window.branch_priorities() {
+        bnb.set_branch_priority(var, priority).expect("a binary");
+    }
+    let limits = Limits::default();
+    let clock = StdClock::new();
+    let out = bnb.solve_with(None, &clock, &limits, &mut window);
+    assert_eq!(out.status, Status::Optimal);
+    let mut plan = WindowPlan::with_capacity(config);
+    window.read_plan(out.solution().expect("optimal"), &first.state, &mut plan);
+    let mut incumbent = vec![0.0; window.miqp().num_vars()];
+
+    let moving = State {
+        position_m: Point::new(90.0, 45.0, 12.0),
+        velocity_mps: Vector3::new(-6.0, 4.0, 0.5),
+    };
+    let runs = [
+        inputs(plan.states[1], &targets, &obstacles),
+        inputs(moving, &targets, &obstacles),
+        inputs(moving, &optional, &[]),
+        inputs(start, &targets, &obstacles),
+    ];
+    let mut first_peak = None;
+    for (i, w) in runs.iter().enumerate() {
+        // The previous plan, shifted, is this window's incumbent where it fits.
+        plan.shift(&d);
+        let (allocations_before, live_before) = checkpoint();
+        window.update(w).expect("feasible");
+        bnb.update_data(window.miqp()).expect("same structure");
+        let fits = window.point_of_plan(&mut plan, w, &mut incumbent).is_some();
+        let out = bnb.solve_with(fits.then_some(&incumbent[..]), &clock, &limits, &mut window);
+        let (status, qp_solves) = (out.status, out.qp_solves);
+        window.read_plan(out.solution().expect("solved"), &w.state, &mut plan);
+        let allocations = ALLOCATIONS.load(Relaxed) - allocations_before;
+        let (live_after, peak_above) = (LIVE.load(Relaxed), PEAK.load(Relaxed) - live_before);
+        eprintln!(
+            "run {i}: {status:?}, {qp_solves} QPs, {allocations} allocations, peak +{peak_above} B"
+        );
+        assert_eq!(status, Status::Optimal, "run {i}");
+        assert_eq!(live_after, live_before, "run {i} kept memory");
+        // Clarabel's own: one block per QP solve (its timers), freed by the next.
+        assert!(
+            allocations as u64 <= qp_solves,
+            "run {i}: more than clarabel's"
+        );
+        assert!(peak_above <= 4096, "run {i}: peak {peak_above} B");
+        let peak = *first_peak.get_or_insert(peak_above);
+        assert!(peak_above <= peak.max(1024), "run {i}: the peak grew");
+    }
+}
