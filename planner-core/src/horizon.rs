@@ -459,7 +459,8 @@ impl Horizon {
             rel_gap: self.settings.rel_gap,
             abs_gap: 1e-6,
         };
-        let out = self.bnb.solve(incumbent, clock, &limits);
+        // The window's own presolve runs at every node (`Structure`), with its rounding.
+        let out = self.bnb.solve_with(incumbent, clock, &limits, &mut self.window);
         report.nodes = out.nodes;
         report.qp_solves = out.qp_solves;
         report.source = match out.status {
