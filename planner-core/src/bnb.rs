@@ -10,9 +10,10 @@
 //! - **Problem structure.** [`solve`](BranchAndBound::solve) knows only the MIQP;
 //!   [`solve_with`](BranchAndBound::solve_with) also takes a [`Structure`]: a presolve run at
 //!   every node with the node's fixings (it may fix more binaries and tighten bounds and
-//!   big-M coefficients, all data), a rounding heuristic offered every relaxation, and the
-//!   preferred child. A rolling-horizon window ([`crate::window::Window`]) is one; with it the
-//!   anchor window of DESIGN.md §7 is proven optimal in 11 to 21 nodes instead of thousands.
+//!   big-M coefficients, all data), a rounding heuristic offered every relaxation, group
+//!   branching and the preferred child. A rolling-horizon window ([`crate::window::Window`])
+//!   is one; with it the anchor window of DESIGN.md §7 is proven optimal in 7 to 11 nodes
+//!   instead of thousands.
 //! - **Node selection.** Depth-first while there is no incumbent, taking first the child the
 //!   structure prefers (by default the side the relaxation value rounds to), so a dive finds a
 //!   first incumbent within one path; best-bound once there is one (ties: the newest node, so
@@ -26,7 +27,9 @@
 //!   highest [priority](BranchAndBound::set_branch_priority) (default 0 for all), then the most
 //!   fractional, then the lowest column. Priorities carry what the structure knows about
 //!   which decisions settle the others (for a window: the visits, then the faces in time
-//!   order).
+//!   order). The structure may instead offer a group of binaries at most one of which is 1
+//!   and a split ([`Structure::branch_group`]): one child allows only the group's first
+//!   part, the other only the rest (for a window: a target's visit steps, halved).
 //! - **Incumbents.** The structure's rounding first: a point it makes from the relaxation
 //!   that is feasible and costs no more than the relaxation (within the QP accuracy) solves
 //!   the node. This matters with an interior-point method, which returns the centre of the
@@ -133,14 +136,32 @@ pub trait Structure {
     }
 
     /// Writes into `candidate` an integral point made from a relaxation's solution
-    /// `relaxation` (both of the problem's dimension); false if it finds none. A point is
-    /// checked like any incumbent; when it is feasible and costs no more than the relaxation
-    /// (within the QP accuracy), the node is solved: its subtree holds nothing better. That
-    /// closes the many nodes whose fractional binaries do not matter, which an interior-point
-    /// method leaves fractional since it returns the centre of the optimal face.
-    fn round(&mut self, relaxation: &[f64], candidate: &mut [f64]) -> bool {
-        let _ = (relaxation, candidate);
+    /// `relaxation` (both of the problem's dimension) at a node whose problem is `node` (its
+    /// binaries fixed at the node have `lb == ub`; the candidate should keep them); false if
+    /// it finds none. A point is checked like any incumbent; when it is feasible and costs no
+    /// more than the relaxation (within the QP accuracy), the node is solved: its subtree
+    /// holds nothing better. That closes the many nodes whose fractional binaries do not
+    /// matter, which an interior-point method leaves fractional since it returns the centre
+    /// of the optimal face. A candidate that is not feasible still gives the polish heuristic
+    /// its binaries (instead of the relaxation's, rounded to the nearest).
+    fn round(&mut self, node: &Miqp, relaxation: &[f64], candidate: &mut [f64]) -> bool {
+        let _ = (node, relaxation, candidate);
         false
+    }
+
+    /// Offers to branch on a group of binaries at most one of which is 1 (an SOS1 set, such
+    /// as the visits of one target over the steps) instead of on one binary: writes the
+    /// group's free binaries into `group` (it has room for every binary) and returns `split`;
+    /// the first child fixes `group[split..]` to 0, the second `group[..split]`. `None` (the
+    /// default) branches on one binary as usual. `split` must be in `1..group.len()`.
+    fn branch_group(
+        &mut self,
+        node: &Miqp,
+        relaxation: &[f64],
+        group: &mut Vec<VarId>,
+    ) -> Option<usize> {
+        let _ = (node, relaxation, group);
+        None
     }
 }
 
@@ -407,6 +428,9 @@ enum Fate {
     Unresolved(f64),
     /// Split on this binary; both children inherit the bound.
     Branch(Branch, f64),
+    /// Split on the group in `BranchAndBound::group` at this index; both children inherit the
+    /// bound.
+    Group(usize, f64),
 }
 
 /// The binary to branch on at a node.
@@ -434,6 +458,15 @@ pub struct BranchAndBound {
     node: Miqp,
     /// Per binary, its fixing at the node being evaluated.
     fixed: Vec<Option<bool>>,
+    /// The structure's last rounding, for the polish.
+    rounding: Vec<f64>,
+    /// A group the structure offers to branch on, and its binaries' positions.
+    group: Vec<VarId>,
+    group_ks: Vec<usize>,
+    /// Per column, its position among the binaries (`u32::MAX` for a continuous variable).
+    binary_of: Vec<u32>,
+    /// Whether clarabel holds a node's presolved data rather than the problem's.
+    node_loaded: bool,
     tree: Tree,
     /// A point being checked as an incumbent.
     candidate: Vec<f64>,
@@ -476,6 +509,17 @@ impl BranchAndBound {
             bound_vals: vec![0.0; 2 * binaries.len()],
             node: miqp.clone(),
             fixed: vec![None; binaries.len()],
+            rounding: vec![0.0; miqp.num_vars()],
+            group: Vec::with_capacity(binaries.len()),
+            group_ks: Vec::with_capacity(binaries.len()),
+            binary_of: {
+                let mut of = vec![u32::MAX; miqp.num_vars()];
+                for (k, b) in binaries.iter().enumerate() {
+                    of[b.col] = k as u32;
+                }
+                of
+            },
+            node_loaded: false,
             tree: Tree::new(settings.max_open_nodes, binaries.len()),
             binaries,
             candidate: vec![0.0; miqp.num_vars()],
@@ -500,7 +544,9 @@ impl BranchAndBound {
         solver
             .update_A(&self.problem.a().nzval)
             .map_err(BnbError::Update)?;
-        solver.update_b(&self.problem.b).map_err(BnbError::Update)
+        solver.update_b(&self.problem.b).map_err(BnbError::Update)?;
+        self.node_loaded = false;
+        Ok(())
     }
 
     /// Sets the branching priority of a binary (higher is branched on first; default 0).
@@ -547,6 +593,15 @@ impl BranchAndBound {
             self.candidate.copy_from_slice(x);
             self.consider_candidate();
         }
+        if !S::PRESOLVES_NODES {
+            // Nodes change only the binaries' bounds, in clarabel and in the node problem:
+            // both start from the problem itself.
+            self.node.copy_data_unchecked(&self.problem);
+            if core::mem::take(&mut self.node_loaded) && !self.load_problem() {
+                self.outcome.status = Status::Unknown;
+                return &self.outcome;
+            }
+        }
         self.tree.reset();
 
         let (status, lower) = loop {
@@ -583,6 +638,15 @@ impl BranchAndBound {
             Fate::Closed => self.tree.release(slot),
             Fate::Unresolved(bound) => self.tree.drop_unresolved(slot, bound),
             Fate::Branch(branch, bound) => self.tree.branch(slot, branch.k, branch.up_first, bound),
+            Fate::Group(split, bound) => {
+                self.group_ks.clear();
+                let ks = self
+                    .group
+                    .iter()
+                    .map(|v| self.binary_of[v.index()] as usize);
+                self.group_ks.extend(ks);
+                self.tree.branch_group(slot, &self.group_ks, split, bound);
+            }
         }
     }
 
@@ -608,10 +672,15 @@ impl BranchAndBound {
             }
             self.load_node()
         } else {
-            for k in 0..self.binaries.len() {
-                let fixing = self.tree.fixing(slot, k).or(self.binaries[k].root);
+            for (k, b) in self.binaries.iter().enumerate() {
+                let fixing = self.tree.fixing(slot, k).or(b.root);
                 self.fixed[k] = fixing;
                 set_binary_bounds(&mut self.bound_vals, k, fixing);
+                let (lb, ub) = fixing.map_or((0.0, 1.0), |v| {
+                    let v = f64::from(u8::from(v));
+                    (v, v)
+                });
+                self.node.write_bounds(b.col, lb, ub);
             }
             self.load_bounds()
         };
@@ -629,14 +698,36 @@ impl BranchAndBound {
             return Fate::Closed;
         }
         let primal = self.solver.solution.obj_val;
-        if structure.round(&self.solver.solution.x, &mut self.candidate) {
+        let rounded = structure.round(&self.node, &self.solver.solution.x, &mut self.candidate);
+        if rounded {
             let accuracy = self.settings.qp_tol * primal.abs().max(1.0);
+            self.rounding.copy_from_slice(&self.candidate);
             if self
                 .consider_candidate()
                 .is_some_and(|obj| obj <= primal + accuracy)
             {
                 return Fate::Closed;
             }
+        }
+        self.group.clear();
+        let group = structure.branch_group(&self.node, &self.solver.solution.x, &mut self.group);
+        // A group of free binaries of this problem, split into two non-empty parts.
+        let valid = |split: &usize| {
+            (1..self.group.len()).contains(split)
+                && self.group.iter().all(|v| {
+                    let k = self.binary_of.get(v.index()).copied().unwrap_or(u32::MAX);
+                    self.fixed.get(k as usize).is_some_and(Option::is_none)
+                })
+        };
+        if let Some(split) = group.filter(valid) {
+            if self.polish_due() {
+                self.polish(rounded);
+            }
+            return if bound >= self.cutoff(limits) {
+                Fate::Closed
+            } else {
+                Fate::Group(split, bound)
+            };
         }
         let Some(branch) = self.select_branch(S::UP_FIRST) else {
             // Every binary is fixed: the relaxation is this leaf's QP.
@@ -651,17 +742,22 @@ impl BranchAndBound {
             if self.consider_relaxation() {
                 return Fate::Closed;
             }
-            self.polish();
-        } else if self.settings.rounding_interval > 0
-            && (self.outcome.nodes - 1) % self.settings.rounding_interval == 0
-        {
-            self.polish();
+            self.polish(rounded);
+        } else if self.polish_due() {
+            self.polish(rounded);
         }
         if bound >= self.cutoff(limits) {
             Fate::Closed
         } else {
             Fate::Branch(branch, bound)
         }
+    }
+
+    /// Whether the polish heuristic runs on this node's relaxation (every
+    /// [`rounding_interval`](BnbSettings::rounding_interval) nodes, the root included).
+    fn polish_due(&self) -> bool {
+        let interval = self.settings.rounding_interval;
+        interval > 0 && (self.outcome.nodes - 1) % interval == 0
     }
 
     /// The branching rule of the [module docs](self) on the last relaxation; `None` if every
@@ -697,9 +793,14 @@ impl BranchAndBound {
         best.map(|(branch, ..)| branch)
     }
 
-    /// Rounds the binaries of the last relaxation, fixes them there, and solves the QP once.
-    fn polish(&mut self) {
-        let x = &self.solver.solution.x;
+    /// Fixes the binaries the node leaves free at the structure's rounding (`rounded`) or at
+    /// the last relaxation's values rounded to the nearest, and solves the QP once.
+    fn polish(&mut self, rounded: bool) {
+        let x = if rounded {
+            &self.rounding
+        } else {
+            &self.solver.solution.x
+        };
         for (k, b) in self.binaries.iter().enumerate() {
             let fixing = self.fixed[k].unwrap_or(x[b.col] >= 0.5);
             set_binary_bounds(&mut self.bound_vals, k, Some(fixing));
@@ -758,8 +859,18 @@ impl BranchAndBound {
     /// Writes the node problem's `A` and `b` into clarabel; false as for
     /// [`load_bounds`](Self::load_bounds).
     fn load_node(&mut self) -> bool {
+        self.node_loaded = true;
         let ok = self.solver.update_A(&self.node.a().nzval).is_ok()
             && self.solver.update_b(&self.node.b).is_ok();
+        self.outcome.failed_qp_solves += u64::from(!ok);
+        ok
+    }
+
+    /// Writes the problem's `A` and `b` into clarabel (after nodes loaded theirs); false as
+    /// for [`load_bounds`](Self::load_bounds).
+    fn load_problem(&mut self) -> bool {
+        let ok = self.solver.update_A(&self.problem.a().nzval).is_ok()
+            && self.solver.update_b(&self.problem.b).is_ok();
         self.outcome.failed_qp_solves += u64::from(!ok);
         ok
     }
@@ -1025,6 +1136,29 @@ impl Tree {
             None => self.unresolved = self.unresolved.min(bound),
         }
         self.fix(slot, k, up_first);
+        self.open(slot, bound, depth);
+    }
+
+    /// Replaces the node in `slot` by two children: the first (explored first among equals)
+    /// with the binaries `group[split..]` fixed to 0, the second with `group[..split]`.
+    fn branch_group(&mut self, slot: usize, group: &[usize], split: usize, bound: f64) {
+        let depth = self.nodes[slot].depth + 1;
+        match self.free.pop() {
+            Some(other) => {
+                let other = other as usize;
+                let from = self.mask_range(slot);
+                let to = self.mask_range(other).start;
+                self.masks.copy_within(from, to);
+                for &k in &group[..split] {
+                    self.fix(other, k, false);
+                }
+                self.open(other, bound, depth);
+            }
+            None => self.unresolved = self.unresolved.min(bound),
+        }
+        for &k in &group[split..] {
+            self.fix(slot, k, false);
+        }
         self.open(slot, bound, depth);
     }
 

@@ -41,13 +41,27 @@
 //! off; a face every point lies beyond is fixed on, and an obstacle that is such a face at
 //! every step is out of reach. On the anchor window (N = 10) this leaves 22 of 80 binaries.
 //!
-//! The same presolve runs at every node of branch-and-bound, with the node's fixings
-//! ([`Structure::presolve_node`]): a visit fixed to one step shrinks every box to what that
-//! visit allows, which fixes faces and shrinks the big-M values around it. Its relaxation is
-//! then nearly the integer optimum (on the anchor window at N = 20, fixing the first visit
-//! raises the bound from 19,480 to the optimum, 23,471.70), so branching on the visits first
-//! ([`Window::branch_priorities`]) proves optimality in a few dozen nodes. Everything the
-//! presolve derives holds for every feasible plan with those fixings, so no optimum changes.
+//! # Branch-and-bound
+//! A window is a [`Structure`] for [`BranchAndBound::solve_with`]:
+//! - the same presolve runs at every node with the node's fixings
+//!   ([`Structure::presolve_node`]): a visit fixed to one step, or to a range of steps,
+//!   shrinks every box to what that visit allows, which fixes faces and shrinks the big-M
+//!   values around it. The relaxation is then nearly the integer optimum: on the anchor window
+//!   at N = 20, fixing the first visit raises the bound from 19,480 to the optimum,
+//!   23,471.70. Everything it derives holds for every feasible plan with those fixings, so no
+//!   optimum changes;
+//! - the visits are branched on first, a target's visit steps halved
+//!   ([`Structure::branch_group`]), then the faces in time order
+//!   ([`Window::branch_priorities`]), the child fixing a binary on first;
+//! - every relaxation is rounded geometrically ([`Structure::round`]): per obstacle the face
+//!   sequence both ends of every segment lie beyond (of least violation, consecutive faces
+//!   never opposite), per target the first step inside it. Where that is feasible it solves
+//!   the node; where not, its binaries are the polish heuristic's guess.
+//!
+//! The anchor window is proven optimal in 11, 7 and 9 nodes at N = 10, 15 and 20 (it took
+//! 1,601, 29,051 and 64,025 with the plain search).
+//!
+//! [`BranchAndBound::solve_with`]: crate::bnb::BranchAndBound::solve_with
 
 use nalgebra::Vector3;
 
@@ -273,12 +287,9 @@ struct Derived {
 
 /// The MIQP of one window, built once and updated every period.
 ///
-/// It also helps branch-and-bound as a [`Structure`]: [`BranchAndBound::solve_with`] given
-/// the window repeats the presolve at every node with the node's fixings (a visit fixed to one
-/// step confines every position to what that visit allows, which fixes faces and shrinks the
-/// big-M values), and rounds relaxations geometrically.
-///
-/// [`BranchAndBound::solve_with`]: crate::bnb::BranchAndBound::solve_with
+/// Solve it with `BranchAndBound::solve_with(incumbent, clock, limits, &mut window)` after
+/// [`update`](Self::update) and `BranchAndBound::update_data(window.miqp())`: the window is
+/// the search's [`Structure`] (see the [module docs](self)).
 #[derive(Debug, Clone)]
 pub struct Window {
     layout: Layout,
@@ -711,7 +722,11 @@ impl Window {
     /// time order, then the faces in time order (a face of step `t` gets `N + 1 - t`). Fixing
     /// a visit lets the node presolve confine every position to what the visit allows (see
     /// [`Structure`]), which settles most faces; among the faces, the plan's first steps
-    /// (where the boxes are small and the relaxation tight) come before its last.
+    /// (where the boxes are small and the relaxation tight) come before its last. Meant for
+    /// [`BranchAndBound::solve_with`] with the window; the plain search does better with
+    /// earlier steps' visits and faces interleaved.
+    ///
+    /// [`BranchAndBound::solve_with`]: crate::bnb::BranchAndBound::solve_with
     pub fn branch_priorities(&self) -> impl Iterator<Item = (VarId, u32)> + '_ {
         let n = self.layout.config.steps as u32;
         let faces = self.layout.obstacles.iter().flat_map(move |steps| {
@@ -1039,11 +1054,6 @@ fn set_big_m(miqp: &mut Miqp, row: BigMRow, m: f64, rhs: f64) -> Result<(), Wind
     Ok(())
 }
 
-/// How far a relaxation's position may lie on the wrong side of a face or a target's boundary
-/// for [`Window`]'s rounding to accept it (well inside branch-and-bound's feasibility
-/// tolerance).
-const ROUNDING_SLACK_M: f64 = 1e-7;
-
 impl Structure for Window {
     const PRESOLVES_NODES: bool = true;
     const UP_FIRST: bool = true;
@@ -1056,12 +1066,23 @@ impl Structure for Window {
             .is_ok()
     }
 
-    /// Keeps the relaxation's states and inputs and chooses binaries to match: per obstacle
-    /// and step, of the faces the presolve left usable, the one both ends of the segment lie
-    /// furthest beyond (none beyond: no candidate); per target, in order, the first step at
-    /// or after the previous target's where the position is inside it (an optional target
-    /// the path misses is skipped, and so are the targets after it).
-    fn round(&mut self, x: &[f64], out: &mut [f64]) -> bool {
+    /// Keeps the relaxation's states and inputs and chooses binaries to match, within the
+    /// node's fixings: per obstacle and step, the face both ends of the segment lie furthest
+    /// beyond; per target, in order, the first step at or after the previous target's where
+    /// the position is inside it. An optional target the path misses is skipped, and so are
+    /// the targets after it; a target that must be visited and is missed gets the step where
+    /// the path comes nearest, and so does a segment beyond no face: that candidate is not
+    /// feasible, but its binaries are a good guess for the polish.
+    /// The visits of the first target the relaxation has not settled (in visit order, as in
+    /// [`Window::branch_priorities`]), split in halves over time, the earlier half first:
+    /// a child allowing only a range of visit steps lets the node presolve confine the
+    /// positions to it, so binary search over the visit step replaces trying one step after
+    /// the other (the anchor window at N = 20: 9 nodes instead of 21).
+    fn branch_group(&mut self, node: &Miqp, x: &[f64], group: &mut Vec<VarId>) -> Option<usize> {
+        self.visit_group(node, x, group)
+    }
+
+    fn round(&mut self, node: &Miqp, x: &[f64], out: &mut [f64]) -> bool {
         let n = self.layout.config.steps;
         out.copy_from_slice(x);
         let position = |t: usize| {
@@ -1072,59 +1093,150 @@ impl Structure for Window {
                 Point::new(x[ids[0].index()], x[ids[1].index()], x[ids[2].index()])
             }
         };
-        let bounds = |v: VarId| self.miqp.bounds(v).unwrap_or((0.0, 0.0));
+        let bounds = |v: VarId| node.bounds(v).unwrap_or((0.0, 0.0));
         for (steps, obstacle) in self.layout.obstacles.iter().zip(&self.loaded.obstacles) {
             let Some(obstacle) = obstacle else {
                 continue;
             };
+            // The face sequence of least violation (metres the segment ends lie on the wrong
+            // side) in which consecutive faces are never opposite: p_t ends one segment and
+            // starts the next, and cannot be beyond two opposite faces.
             let hs = obstacle.half_spaces();
+            let mut cost = [0.0_f64; 6];
+            let mut from = [[0u8; 6]; crate::limits::MAX_WINDOW_STEPS];
             for (i, step) in steps.iter().enumerate() {
                 let (a, b) = (position(i), position(i + 1));
-                let mut best: Option<(usize, f64)> = None;
+                let on = step.faces.iter().position(|&f| bounds(f).0 > 0.5);
+                let mut next = [f64::INFINITY; 6];
                 for (l, &face) in step.faces.iter().enumerate() {
-                    let (lo, hi) = bounds(face);
-                    if lo > 0.5 {
-                        best = Some((l, f64::INFINITY));
-                        break;
+                    if on.is_some_and(|o| o != l) || bounds(face).1 < 0.5 {
+                        continue;
                     }
-                    let clear = hs[l].excess(&a).min(hs[l].excess(&b));
-                    if hi > 0.5 && best.is_none_or(|(_, c)| clear > c) {
-                        best = Some((l, clear));
-                    }
+                    let wrong = (-hs[l].excess(&a)).max(0.0) + (-hs[l].excess(&b)).max(0.0);
+                    let (best, via) = if i == 0 {
+                        (0.0, 0)
+                    } else {
+                        (0..6)
+                            .filter(|&m| m != opposite(l))
+                            .map(|m| (cost[m], m))
+                            .min_by(|p, q| p.0.total_cmp(&q.0))
+                            .expect("five faces")
+                    };
+                    next[l] = best + wrong;
+                    from[i][l] = via as u8;
                 }
-                let Some((chosen, _)) = best.filter(|(_, c)| *c >= -ROUNDING_SLACK_M) else {
-                    return false;
-                };
-                for (l, &face) in step.faces.iter().enumerate() {
-                    out[face.index()] = f64::from(u8::from(l == chosen));
+                cost = next;
+            }
+            let last = (0..6).min_by(|&l, &m| cost[l].total_cmp(&cost[m]));
+            let Some(mut l) = last.filter(|&l| cost[l].is_finite()) else {
+                return false;
+            };
+            for i in (0..steps.len()).rev() {
+                for (m, &face) in steps[i].faces.iter().enumerate() {
+                    out[face.index()] = f64::from(u8::from(m == l));
                 }
+                l = usize::from(from[i][l]);
             }
         }
+        // Targets up to the last one required (or fixed on) must be visited: in order.
+        let slots = &self.layout.targets;
+        let last_must = (0..slots.len()).rev().find(|&k| {
+            let required = self.loaded.targets[k]
+                .is_some_and(|t| !matches!(t.mode, TargetMode::Optional { .. }));
+            required || slots[k].visits.iter().any(|&z| bounds(z).0 > 0.5)
+        });
         let mut earliest = Some(1);
-        for (slot, target) in self.layout.targets.iter().zip(&self.loaded.targets) {
+        for (k, (slot, target)) in slots.iter().zip(&self.loaded.targets).enumerate() {
             for z in &slot.visits {
                 out[z.index()] = 0.0;
             }
             let Some(target) = target else {
                 continue;
             };
+            let Some(first) = earliest else {
+                continue;
+            };
+            let allowed = |t: &usize| bounds(slot.visits[*t - 1]).1 > 0.5;
             let region = target.region.inflated(ROUNDING_SLACK_M);
-            let visit = earliest.and_then(|first| {
-                (first..=n).find(|&t| {
-                    bounds(slot.visits[t - 1]).1 > 0.5 && region.contains_closed(&position(t))
+            let fixed_on = (1..=n).find(|&t| bounds(slot.visits[t - 1]).0 > 0.5);
+            let inside = (first..=n)
+                .filter(allowed)
+                .find(|&t| region.contains_closed(&position(t)));
+            let nearest = || {
+                (first..=n).filter(allowed).min_by(|&s, &t| {
+                    let (ds, dt) = (region.distance(&position(s)), region.distance(&position(t)));
+                    ds.total_cmp(&dt)
                 })
-            });
-            match (visit, target.mode) {
-                (Some(t), _) => {
+            };
+            let must = last_must.is_some_and(|last| k <= last);
+            let visit = match (fixed_on, inside) {
+                (Some(t), _) => Some(t),
+                (None, Some(t)) => Some(t),
+                (None, None) if must => nearest(),
+                (None, None) => None,
+            };
+            match visit {
+                Some(t) => {
                     out[slot.visits[t - 1].index()] = 1.0;
                     earliest = Some(t);
                 }
-                (None, TargetMode::Optional { .. }) => earliest = None,
-                (None, _) => return false,
+                None if must => return false,
+                None => earliest = None,
             }
         }
         true
     }
+}
+
+impl Window {
+    /// See [`Structure::branch_group`]: the free visits of the first target whose visits the
+    /// relaxation leaves fractional, and the split in halves; only up to the first optional
+    /// target.
+    fn visit_group(&self, node: &Miqp, x: &[f64], group: &mut Vec<VarId>) -> Option<usize> {
+        for (slot, target) in self.layout.targets.iter().zip(&self.loaded.targets) {
+            let Some(target) = target else {
+                break;
+            };
+            // An optional target may go unvisited in both halves: plain branching is better.
+            if matches!(target.mode, TargetMode::Optional { .. }) {
+                break;
+            }
+            group.clear();
+            let (mut settled, mut fractional) = (false, false);
+            for &z in &slot.visits {
+                let (lo, hi) = node.bounds(z).unwrap_or((0.0, 0.0));
+                if lo == hi {
+                    settled |= lo > 0.5;
+                    continue;
+                }
+                let v = x[z.index()];
+                fractional |= (v - v.round()).abs() > 1e-6;
+                group.push(z);
+            }
+            if settled || !fractional {
+                continue;
+            }
+            if group.len() < 2 {
+                group.clear();
+                return None;
+            }
+            // Halves: the earlier ones first.
+            return Some(group.len() / 2);
+        }
+        group.clear();
+        None
+    }
+}
+
+/// How far a relaxation's position may lie on the wrong side of a target's boundary for
+/// [`Window`]'s rounding to count it inside (well within branch-and-bound's feasibility
+/// tolerance).
+const ROUNDING_SLACK_M: f64 = 1e-7;
+
+/// The face opposite face `l` (in the order of [`FaceDir::ALL`]: west, east, south, north,
+/// bottom, top).
+fn opposite(l: usize) -> usize {
+    l ^ 1
 }
 
 /// `alpha' p` at its largest over box `b`.
