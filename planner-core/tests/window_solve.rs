@@ -283,6 +283,32 @@ fn node_presolve_and_rounding_keep_the_optimum() {
 }
 
 #[test]
+fn a_plain_solve_after_a_structured_one_sees_the_problem_again() {
+    // Structured nodes load their own presolved data into clarabel; a plain solve with the
+    // same solver must not inherit the last node's.
+    let anchor = Anchor::new();
+    let config = WindowConfig {
+        steps: 10,
+        obstacles: 1,
+        targets: 2,
+    };
+    let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+    window.update(&anchor.inputs()).unwrap();
+    let mut bnb = BranchAndBound::new(window.miqp(), BnbSettings::default()).unwrap();
+    let clock = StdClock::new();
+    let structured = bnb
+        .solve_with(None, &clock, &exact(), &mut window)
+        .objective;
+    let plain = bnb.solve(None, &clock, &exact()).clone();
+    assert_eq!(plain.status, Status::Optimal);
+    assert!(
+        (plain.objective - structured).abs() <= 1e-6 * structured.abs(),
+        "plain {} vs structured {structured}",
+        plain.objective
+    );
+}
+
+#[test]
 fn obstacle_at_full_speed_is_never_cut() {
     // Start at full speed heading east, a wall across the way, the target behind it.
     let wall = [Cuboid::new(Point::new(40.0, -10.0, 0.0), Point::new(50.0, 10.0, 30.0)).unwrap()];
