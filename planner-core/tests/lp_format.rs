@@ -1,11 +1,17 @@
-//! The CPLEX LP text of MIQPs: exact text of small problems, and SCIP's optimum of a written
-//! file against our branch-and-bound when SCIP is installed.
+//! The CPLEX LP text of MIQPs: exact text of small problems and of a small rolling-horizon
+//! window (against the golden file `tests/data/window_n2.lp`), and SCIP's optimum of a
+//! written file against our branch-and-bound when SCIP is installed.
 
 use core::fmt::Write as _;
+use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Status, StdClock};
+use planner_core::dynamics::{Bounds3, Dynamics, State};
+use planner_core::geometry::{Cuboid, Point};
 use planner_core::lp::{Lp, LINE_WIDTH};
 use planner_core::miqp::{Miqp, MiqpBuilder, VarId, VarSpec};
+use planner_core::window::{Target, TargetMode, Window, WindowConfig, WindowInputs, WindowWeights};
 use std::io::Write as _;
+use std::path::PathBuf;
 use std::process::Command;
 
 /// min x^2 + x y + 2 y^2 - 3 x + 0.5 z
@@ -91,6 +97,91 @@ fn degenerate_expressions_and_long_rows() {
         .take_while(|l| !l.starts_with(" r1:"))
         .count();
     assert!(r0_lines > 5, "{r0_lines} lines for 40 terms");
+}
+
+/// A window of two steps after its presolve: moving east at 10 m/s toward a box obstacle, one
+/// optional target beside it (a required one would confine step 2 to the target and settle
+/// every face). Small enough to read, with free face and visit binaries.
+fn window_n2() -> Miqp {
+    let dynamics = Dynamics {
+        mass_kg: 3.35,
+        drag: 0.2,
+        dt_s: 1.0,
+        input_n: Bounds3 {
+            min: Vector3::new(-35.0, -35.0, -10.0),
+            max: Vector3::new(35.0, 35.0, 35.0),
+        },
+        velocity_mps: Bounds3::symmetric(15.0),
+    };
+    let envelope = Cuboid::new(
+        Point::new(-100.0, -100.0, 0.0),
+        Point::new(100.0, 100.0, 50.0),
+    )
+    .expect("a box");
+    let config = WindowConfig {
+        steps: 2,
+        obstacles: 1,
+        targets: 1,
+    };
+    let weights = WindowWeights {
+        path_error: 1.0,
+        input_fluctuation: 0.5,
+    };
+    let mut window = Window::new(config, &dynamics, &envelope, weights).expect("window");
+    let obstacle =
+        [Cuboid::new(Point::new(22.0, -4.0, 0.0), Point::new(30.0, 4.0, 20.0)).expect("a box")];
+    let target = [Target {
+        region: Cuboid::new(Point::new(18.0, 4.0, 8.0), Point::new(24.0, 8.0, 12.0))
+            .expect("a box"),
+        mode: TargetMode::Optional { skip_cost: 150.0 },
+    }];
+    let inputs = WindowInputs {
+        state: State {
+            position_m: Point::new(0.0, 0.0, 10.0),
+            velocity_mps: Vector3::new(10.0, 0.0, 0.0),
+        },
+        last_input_n: dynamics.hover_input_n(),
+        targets: &target,
+        obstacles: &obstacle,
+        aim: Point::new(21.0, 6.0, 10.0),
+    };
+    let stats = window.update(&inputs).expect("feasible");
+    assert!(stats.free_binaries > 0, "{stats:?}");
+    window.miqp().clone()
+}
+
+fn golden(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+#[test]
+fn window_text_matches_the_golden_file() {
+    // Regenerate after an intended change of the window's rows or the LP writer with
+    // `UPDATE_GOLDEN=1 cargo test -p planner-core --features solver --test lp_format`, and
+    // read the diff.
+    let text = Lp::new(&window_n2()).to_string();
+    let path = golden("window_n2.lp");
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(&path, &text).expect("write the golden file");
+    }
+    let expected = std::fs::read_to_string(&path).expect("the golden file");
+    if text != expected {
+        let first = text
+            .lines()
+            .zip(expected.lines())
+            .position(|(a, b)| a != b)
+            .unwrap_or(text.lines().count().min(expected.lines().count()));
+        panic!(
+            "the LP text differs from {} from line {}:\n  got      {:?}\n  expected {:?}",
+            path.display(),
+            first + 1,
+            text.lines().nth(first),
+            expected.lines().nth(first)
+        );
+    }
+    assert!(text.lines().all(|l| l.len() <= LINE_WIDTH));
 }
 
 /// A small facility-location MIQP: open binary sites, serve demands from open sites only,
@@ -180,7 +271,12 @@ fn scip_agrees_with_branch_and_bound() {
         eprintln!("skipped: SCIP not installed (neither `scip` on PATH nor python3's pyscipopt)");
         return;
     };
-    for (name, miqp) in [("tiny", tiny().0), ("facilities", facilities())] {
+    let problems = [
+        ("tiny", tiny().0),
+        ("facilities", facilities()),
+        ("window_n2", window_n2()),
+    ];
+    for (name, miqp) in problems {
         let path =
             std::env::temp_dir().join(format!("planner-core-{name}-{}.lp", std::process::id()));
         let mut text = String::new();
