@@ -460,7 +460,9 @@ impl Horizon {
             abs_gap: 1e-6,
         };
         // The window's own presolve runs at every node (`Structure`), with its rounding.
-        let out = self.bnb.solve_with(incumbent, clock, &limits, &mut self.window);
+        let out = self
+            .bnb
+            .solve_with(incumbent, clock, &limits, &mut self.window);
         report.nodes = out.nodes;
         report.qp_solves = out.qp_solves;
         report.source = match out.status {
