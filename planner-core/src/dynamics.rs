@@ -104,6 +104,22 @@ pub struct Dynamics {
 }
 
 impl Dynamics {
+    /// The vehicle of the paper's evaluation (sec 6.1): `m = 3.35 kg`, `eta = 0.2`,
+    /// `dT = 1 s`, `u_x, u_y in [-35, 35] N`, `u_z in [-10, 35] N`, each velocity component in
+    /// `[-15, 15] m/s`. The anchor window of the benchmarks and the paper's missions use it.
+    pub fn paper_evaluation() -> Self {
+        Self {
+            mass_kg: 3.35,
+            drag: 0.2,
+            dt_s: 1.0,
+            input_n: Bounds3 {
+                min: Vector3::new(-35.0, -35.0, -10.0),
+                max: Vector3::new(35.0, 35.0, 35.0),
+            },
+            velocity_mps: Bounds3::symmetric(15.0),
+        }
+    }
+
     /// `Phi = [[I, dT I], [0, (1 - eta) I]]`.
     pub fn phi(&self) -> Matrix6<f64> {
         let mut phi = Matrix6::identity();
@@ -178,23 +194,9 @@ impl Dynamics {
 mod tests {
     use super::*;
 
-    /// The paper's vehicle (sec 6.1).
-    fn paper() -> Dynamics {
-        Dynamics {
-            mass_kg: 3.35,
-            drag: 0.2,
-            dt_s: 1.0,
-            input_n: Bounds3 {
-                min: Vector3::new(-35.0, -35.0, -10.0),
-                max: Vector3::new(35.0, 35.0, 35.0),
-            },
-            velocity_mps: Bounds3::symmetric(15.0),
-        }
-    }
-
     #[test]
     fn one_step_matches_hand_integration() {
-        let d = paper();
+        let d = Dynamics::paper_evaluation();
         let x = State {
             position_m: Vector3::new(10.0, 20.0, 30.0),
             velocity_mps: Vector3::new(1.0, -2.0, 0.5),
@@ -214,7 +216,7 @@ mod tests {
 
     #[test]
     fn hover_holds_still_and_is_within_bounds() {
-        let d = paper();
+        let d = Dynamics::paper_evaluation();
         let u = d.hover_input_n();
         assert!((u.z - 32.8635).abs() < 1e-9);
         assert!(d.input_n.contains(&u));
@@ -228,7 +230,7 @@ mod tests {
 
     #[test]
     fn condensed_form_equals_stepping() {
-        let d = paper();
+        let d = Dynamics::paper_evaluation();
         let x0 = State {
             position_m: Vector3::new(140.0, 310.0, 10.0),
             velocity_mps: Vector3::new(3.0, -1.0, 0.0),
@@ -247,7 +249,7 @@ mod tests {
 
     #[test]
     fn climb_is_slow_as_design_notes_say() {
-        let d = paper();
+        let d = Dynamics::paper_evaluation();
         // Full thrust up leaves 35 - 32.86 = 2.14 N: terminal climb speed 3.2 m/s.
         let net = d.input_n.max.z - d.gravity_force_n().z;
         assert!((d.terminal_speed_mps(net) - 3.19).abs() < 0.01);

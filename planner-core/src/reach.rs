@@ -113,24 +113,10 @@ fn shrink(b: &mut Cuboid, min: &Vector3<f64>, max: &Vector3<f64>) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::Bounds3;
-
-    fn paper() -> Dynamics {
-        Dynamics {
-            mass_kg: 3.35,
-            drag: 0.2,
-            dt_s: 1.0,
-            input_n: Bounds3 {
-                min: Vector3::new(-35.0, -35.0, -10.0),
-                max: Vector3::new(35.0, 35.0, 35.0),
-            },
-            velocity_mps: Bounds3::symmetric(15.0),
-        }
-    }
 
     #[test]
     fn random_input_sequences_stay_inside_the_boxes() {
-        let d = paper();
+        let d = Dynamics::paper_evaluation();
         let world = Cuboid::new(Vector3::repeat(-1e4), Vector3::repeat(1e4)).unwrap();
         let x0 = State {
             position_m: Vector3::new(10.0, 20.0, 30.0),

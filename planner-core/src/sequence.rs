@@ -1222,24 +1222,10 @@ fn move_chain(path: &mut [u16], i: usize, len: usize, k: usize, reverse: bool) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dynamics::Bounds3;
-
-    fn paper() -> Dynamics {
-        Dynamics {
-            mass_kg: 3.35,
-            drag: 0.2,
-            dt_s: 1.0,
-            input_n: Bounds3 {
-                min: Vector3::new(-35.0, -35.0, -10.0),
-                max: Vector3::new(35.0, 35.0, 35.0),
-            },
-            velocity_mps: Bounds3::symmetric(15.0),
-        }
-    }
 
     #[test]
     fn paper_vehicle_speeds() {
-        let m = TravelModel::new(&paper());
+        let m = TravelModel::new(&Dynamics::paper_evaluation());
         assert_eq!(m.horizontal_speed_mps(), 15.0);
         assert_eq!(m.descent_speed_mps(), 15.0);
         // (35 - 3.35 * 9.81) / (3.35 * 0.2).
@@ -1248,7 +1234,7 @@ mod tests {
 
     #[test]
     fn degenerate_directions_are_slow_not_impossible() {
-        let mut d = paper();
+        let mut d = Dynamics::paper_evaluation();
         d.input_n.max.z = 20.0; // cannot even hover
         let m = TravelModel::new(&d);
         assert_eq!(m.climb_speed_mps(), MIN_SPEED_MPS);
@@ -1334,7 +1320,7 @@ mod tests {
             let goal =
                 Cuboid::new(Point::new(0.0, 90.0, 0.0), Point::new(10.0, 100.0, 10.0)).unwrap();
             let problem = SequenceProblem::new(
-                TravelModel::new(&paper()),
+                TravelModel::new(&Dynamics::paper_evaluation()),
                 Airspace::new(&obstacles, env),
                 Point::new(90.0, 5.0, 5.0),
                 &targets,

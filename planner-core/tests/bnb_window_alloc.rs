@@ -9,7 +9,7 @@ use core::cell::Cell;
 use core::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Status, StdClock};
-use planner_core::dynamics::{Bounds3, Dynamics, State};
+use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::window::{
     Target, TargetMode, Window, WindowConfig, WindowInputs, WindowPlan, WindowWeights,
@@ -90,19 +90,6 @@ fn checkpoint() -> (usize, usize) {
     (ALLOCATIONS.load(Relaxed), live)
 }
 
-fn paper_dynamics() -> Dynamics {
-    Dynamics {
-        mass_kg: 3.35,
-        drag: 0.2,
-        dt_s: 1.0,
-        input_n: Bounds3 {
-            min: Vector3::new(-35.0, -35.0, -10.0),
-            max: Vector3::new(35.0, 35.0, 35.0),
-        },
-        velocity_mps: Bounds3::symmetric(15.0),
-    }
-}
-
 fn cube(c: Point, side: f64) -> Cuboid {
     Cuboid::new(c - Point::repeat(side / 2.0), c + Point::repeat(side / 2.0)).unwrap()
 }
@@ -110,7 +97,7 @@ fn cube(c: Point, side: f64) -> Cuboid {
 #[test]
 fn window_updates_and_solves_allocate_only_inside_clarabel() {
     COUNTED.set(true);
-    let d = paper_dynamics();
+    let d = Dynamics::paper_evaluation();
     let envelope = Cuboid::new(
         Point::new(-500.0, -500.0, 0.0),
         Point::new(500.0, 500.0, 100.0),

@@ -5,7 +5,7 @@
 use core::fmt::Write as _;
 use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Status, StdClock};
-use planner_core::dynamics::{Bounds3, Dynamics, State};
+use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::lp::{Lp, LINE_WIDTH};
 use planner_core::miqp::{Miqp, MiqpBuilder, VarId, VarSpec};
@@ -103,16 +103,7 @@ fn degenerate_expressions_and_long_rows() {
 /// optional target beside it (a required one would confine step 2 to the target and settle
 /// every face). Small enough to read, with free face and visit binaries.
 fn window_n2() -> Miqp {
-    let dynamics = Dynamics {
-        mass_kg: 3.35,
-        drag: 0.2,
-        dt_s: 1.0,
-        input_n: Bounds3 {
-            min: Vector3::new(-35.0, -35.0, -10.0),
-            max: Vector3::new(35.0, 35.0, 35.0),
-        },
-        velocity_mps: Bounds3::symmetric(15.0),
-    };
+    let dynamics = Dynamics::paper_evaluation();
     let envelope = Cuboid::new(
         Point::new(-100.0, -100.0, 0.0),
         Point::new(100.0, 100.0, 50.0),

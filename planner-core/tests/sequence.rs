@@ -1,7 +1,7 @@
 //! The visit order of `planner_core::sequence` against independent facts: brute-force optima,
 //! hand-computed leg times, obstacle geometry and the paper's four-face mission.
 
-use planner_core::dynamics::{Bounds3, Dynamics};
+use planner_core::dynamics::Dynamics;
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::mission::Mission;
 use planner_core::sequence::{
@@ -10,22 +10,8 @@ use planner_core::sequence::{
 };
 use planner_core::zones::ZoneIndex;
 
-/// The paper's vehicle (sec 6.1).
-fn paper_dynamics() -> Dynamics {
-    Dynamics {
-        mass_kg: 3.35,
-        drag: 0.2,
-        dt_s: 1.0,
-        input_n: Bounds3 {
-            min: Point::new(-35.0, -35.0, -10.0),
-            max: Point::new(35.0, 35.0, 35.0),
-        },
-        velocity_mps: Bounds3::symmetric(15.0),
-    }
-}
-
 fn model() -> TravelModel {
-    TravelModel::new(&paper_dynamics())
+    TravelModel::new(&Dynamics::paper_evaluation())
 }
 
 fn cuboid(min: [f64; 3], max: [f64; 3]) -> Cuboid {

@@ -5,24 +5,11 @@
 
 use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Outcome, Status, StdClock};
-use planner_core::dynamics::{Bounds3, Dynamics, State};
+use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::window::{
     Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
 };
-
-fn paper_dynamics() -> Dynamics {
-    Dynamics {
-        mass_kg: 3.35,
-        drag: 0.2,
-        dt_s: 1.0,
-        input_n: Bounds3 {
-            min: Vector3::new(-35.0, -35.0, -10.0),
-            max: Vector3::new(35.0, 35.0, 35.0),
-        },
-        velocity_mps: Bounds3::symmetric(15.0),
-    }
-}
 
 fn cube(c: Point, side: f64) -> Cuboid {
     Cuboid::new(c - Point::repeat(side / 2.0), c + Point::repeat(side / 2.0)).unwrap()
@@ -76,7 +63,7 @@ impl Anchor {
     fn inputs(&self) -> WindowInputs<'_> {
         WindowInputs {
             state: State::at_rest(Point::new(100.0, 40.0, 10.0)),
-            last_input_n: paper_dynamics().hover_input_n(),
+            last_input_n: Dynamics::paper_evaluation().hover_input_n(),
             targets: &self.targets,
             obstacles: &self.building,
             aim: Point::new(43.0, 100.0, 10.0),
@@ -138,7 +125,7 @@ fn anchor_window_n10_matches_the_peers_optimum() {
         obstacles: 1,
         targets: 2,
     };
-    let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+    let mut window = Window::new(config, &Dynamics::paper_evaluation(), &envelope(), UNIT).unwrap();
     let inputs = anchor.inputs();
     let stats = window.update(&inputs).unwrap();
     assert_eq!(stats.binaries, 80);
@@ -170,7 +157,8 @@ fn anchor_windows_n15_n20_match_the_peers_optima_in_few_nodes() {
             obstacles: 1,
             targets: 2,
         };
-        let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+        let mut window =
+            Window::new(config, &Dynamics::paper_evaluation(), &envelope(), UNIT).unwrap();
         let inputs = anchor.inputs();
         window.update(&inputs).unwrap();
         let (out, nodes) = search(&mut window, None, true);
@@ -249,7 +237,7 @@ fn node_presolve_and_rounding_keep_the_optimum() {
         obstacles: 2,
         targets: 2,
     };
-    let d = paper_dynamics();
+    let d = Dynamics::paper_evaluation();
     let mut window = Window::new(config, &d, &envelope(), UNIT).unwrap();
     for (i, (state, obstacles, targets)) in varied_windows().into_iter().enumerate() {
         let aim = targets.last().unwrap().region.center();
@@ -292,7 +280,7 @@ fn a_plain_solve_after_a_structured_one_sees_the_problem_again() {
         obstacles: 1,
         targets: 2,
     };
-    let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+    let mut window = Window::new(config, &Dynamics::paper_evaluation(), &envelope(), UNIT).unwrap();
     window.update(&anchor.inputs()).unwrap();
     let mut bnb = BranchAndBound::new(window.miqp(), BnbSettings::default()).unwrap();
     let clock = StdClock::new();
@@ -321,7 +309,7 @@ fn obstacle_at_full_speed_is_never_cut() {
             position_m: Point::new(0.0, 0.0, 10.0),
             velocity_mps: Vector3::new(15.0, 0.0, 0.0),
         },
-        last_input_n: paper_dynamics().hover_input_n(),
+        last_input_n: Dynamics::paper_evaluation().hover_input_n(),
         targets: &targets,
         obstacles: &wall,
         aim: Point::new(90.0, 0.0, 10.0),
@@ -331,7 +319,7 @@ fn obstacle_at_full_speed_is_never_cut() {
         obstacles: 2,
         targets: 2,
     };
-    let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+    let mut window = Window::new(config, &Dynamics::paper_evaluation(), &envelope(), UNIT).unwrap();
     window.update(&inputs).unwrap();
     let (status, _, plan) = solve(&mut window, &inputs, None);
     assert_eq!(status, Status::Optimal);
@@ -358,7 +346,7 @@ fn a_window_whose_every_path_is_blocked_is_infeasible() {
     }];
     let inputs = WindowInputs {
         state: State::at_rest(Point::new(30.0, 0.0, 10.0)),
-        last_input_n: paper_dynamics().hover_input_n(),
+        last_input_n: Dynamics::paper_evaluation().hover_input_n(),
         targets: &targets,
         obstacles: &wall,
         aim: Point::new(70.0, 0.0, 10.0),
@@ -368,7 +356,7 @@ fn a_window_whose_every_path_is_blocked_is_infeasible() {
         obstacles: 1,
         targets: 1,
     };
-    let mut window = Window::new(config, &paper_dynamics(), &envelope(), UNIT).unwrap();
+    let mut window = Window::new(config, &Dynamics::paper_evaluation(), &envelope(), UNIT).unwrap();
     window.update(&inputs).unwrap();
     let (status, _, _) = solve(&mut window, &inputs, None);
     assert_eq!(status, Status::Infeasible);
@@ -396,7 +384,7 @@ fn the_shifted_plan_is_never_beaten_by_a_worse_one() {
         obstacles: 1,
         targets: 2,
     };
-    let d = paper_dynamics();
+    let d = Dynamics::paper_evaluation();
     let mut window = Window::new(config, &d, &envelope(), UNIT).unwrap();
     let first = anchor.inputs();
     window.update(&first).unwrap();

@@ -5,9 +5,8 @@
 // Each bench target uses its own part of this module.
 #![allow(dead_code)]
 
-use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, BranchAndBound, Clock, Limits, Outcome};
-use planner_core::dynamics::{Bounds3, Dynamics, State};
+use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::mission::Mission;
 use planner_core::window::{
@@ -89,16 +88,7 @@ impl Setup {
     fn anchor(steps: usize) -> Self {
         Self {
             steps,
-            dynamics: Dynamics {
-                mass_kg: 3.35,
-                drag: 0.2,
-                dt_s: 1.0,
-                input_n: Bounds3 {
-                    min: Vector3::new(-35.0, -35.0, -10.0),
-                    max: Vector3::new(35.0, 35.0, 35.0),
-                },
-                velocity_mps: Bounds3::symmetric(15.0),
-            },
+            dynamics: Dynamics::paper_evaluation(),
             envelope: Cuboid::new(
                 Point::new(-500.0, -500.0, 0.0),
                 Point::new(500.0, 500.0, 100.0),
