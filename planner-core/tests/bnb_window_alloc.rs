@@ -5,8 +5,7 @@
 //! A counting global allocator sees every allocation of the process, so this file holds a
 //! single test, and the allocator counts only on the test's own thread.
 
-use core::cell::Cell;
-use core::sync::atomic::{AtomicUsize, Ordering::Relaxed};
+use core::sync::atomic::Ordering::Relaxed;
 use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Status, StdClock};
 use planner_core::dynamics::{Dynamics, State};
@@ -14,81 +13,11 @@ use planner_core::geometry::{Cuboid, Point};
 use planner_core::window::{
     Target, TargetMode, Window, WindowConfig, WindowInputs, WindowPlan, WindowWeights,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
 
-/// Counts allocations and tracks live and peak bytes of the threads that ask for it.
-struct Counting;
+#[path = "support/counting.rs"]
+mod counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-static LIVE: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-thread_local! {
-    /// Whether this thread's heap traffic is counted (a const initialiser: no allocation).
-    static COUNTED: Cell<bool> = const { Cell::new(false) };
-}
-
-fn counted() -> bool {
-    COUNTED.try_with(Cell::get).unwrap_or(false)
-}
-
-fn grew(bytes: usize) {
-    if !counted() {
-        return;
-    }
-    ALLOCATIONS.fetch_add(1, Relaxed);
-    let live = LIVE.fetch_add(bytes, Relaxed) + bytes;
-    PEAK.fetch_max(live, Relaxed);
-}
-
-// SAFETY: every call is forwarded to `System` unchanged; the counters only observe.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: same contract as the caller's.
-        let p = unsafe { System.alloc(layout) };
-        if !p.is_null() {
-            grew(layout.size());
-        }
-        p
-    }
-
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        // SAFETY: same contract as the caller's.
-        let p = unsafe { System.alloc_zeroed(layout) };
-        if !p.is_null() {
-            grew(layout.size());
-        }
-        p
-    }
-
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) };
-        if counted() {
-            LIVE.fetch_sub(layout.size(), Relaxed);
-        }
-    }
-
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        // SAFETY: same contract as the caller's.
-        let p = unsafe { System.realloc(ptr, layout, new_size) };
-        if !p.is_null() && counted() {
-            LIVE.fetch_sub(layout.size(), Relaxed);
-            grew(new_size);
-        }
-        p
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Allocations so far and bytes live now; resets the peak to the live bytes.
-fn checkpoint() -> (usize, usize) {
-    let live = LIVE.load(Relaxed);
-    PEAK.store(live, Relaxed);
-    (ALLOCATIONS.load(Relaxed), live)
-}
+use counting::{checkpoint, ALLOCATIONS, COUNTED, LIVE, PEAK};
 
 fn cube(c: Point, side: f64) -> Cuboid {
     Cuboid::new(c - Point::repeat(side / 2.0), c + Point::repeat(side / 2.0)).unwrap()
