@@ -520,7 +520,7 @@ fn judge_path(mission: &Mission, samples: &[Sample]) -> PathVerdict {
                 if hit && !*contact {
                     verdict.collisions += 1;
                     if verdict.first.is_none() {
-                        let f = entry_fraction(&solid.inflated, &pa, &pb);
+                        let f = solid.inflated.segment_entry(&pa, &pb);
                         let p = pa + (pb - pa) * f;
                         verdict.first = Some(Collision {
                             time_s: ta + (tb - ta) * f,
@@ -543,20 +543,6 @@ fn judge_path(mission: &Mission, samples: &[Sample]) -> PathVerdict {
         }
     }
     verdict
-}
-
-/// Where along the segment `a -> b` it enters the closed cuboid `c`, as a fraction in
-/// `[0, 1]` (slab method; 0 when `a` is inside).
-fn entry_fraction(c: &Cuboid, a: &Point, b: &Point) -> f64 {
-    let d = b - a;
-    let mut t_in = 0.0_f64;
-    for i in 0..3 {
-        if d[i] != 0.0 {
-            let (t0, t1) = ((c.min[i] - a[i]) / d[i], (c.max[i] - a[i]) / d[i]);
-            t_in = t_in.max(t0.min(t1));
-        }
-    }
-    t_in.min(1.0)
 }
 
 /// The fraction along `a -> b` closest to the cuboid, and the distance there. The distance

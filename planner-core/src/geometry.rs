@@ -237,6 +237,21 @@ impl Cuboid {
         below.sup(&above).sup(&Vector3::zeros()).norm()
     }
 
+    /// Where the segment from `a` to `b` enters the closed cuboid, as a fraction in `[0, 1]`
+    /// of the way (slab method: the latest of the per-axis entry times; 0 when `a` is
+    /// inside). Meaningful for a segment that meets the cuboid.
+    pub fn segment_entry(&self, a: &Point, b: &Point) -> f64 {
+        let d = b - a;
+        let mut t_in = 0.0_f64;
+        for i in 0..3 {
+            if d[i] != 0.0 {
+                let (t0, t1) = ((self.min[i] - a[i]) / d[i], (self.max[i] - a[i]) / d[i]);
+                t_in = t_in.max(t0.min(t1));
+            }
+        }
+        t_in.min(1.0)
+    }
+
     /// True when the segment from `a` to `b` meets the open interior (slab method).
     pub fn segment_intersects(&self, a: &Point, b: &Point) -> bool {
         let d = b - a;

@@ -443,19 +443,6 @@ fn footprint_interval(c: &Cuboid, eps: f64, a: &Point, b: &Point) -> (f64, f64) 
     }
 }
 
-/// Where the segment `a -> b` enters `c` (parameter in `[0, 1]`), for a segment that meets it.
-fn entry_parameter(c: &Cuboid, a: &Point, b: &Point) -> f64 {
-    let d = b - a;
-    let mut t_in = 0.0_f64;
-    for i in 0..3 {
-        if d[i] != 0.0 {
-            let (t0, t1) = ((c.min[i] - a[i]) / d[i], (c.max[i] - a[i]) / d[i]);
-            t_in = t_in.max(t0.min(t1));
-        }
-    }
-    t_in
-}
-
 /// Where the vehicle may fly: inside the envelope, outside the obstacles.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Airspace<'a> {
@@ -491,7 +478,7 @@ impl<'a> Airspace<'a> {
         let mut first: Option<(f64, &'a Cuboid)> = None;
         for c in self.obstacles {
             if c.segment_intersects(a, b) {
-                let t = entry_parameter(c, a, b);
+                let t = c.segment_entry(a, b);
                 match first {
                     Some((t_first, _)) if t >= t_first => {}
                     _ => first = Some((t, c)),
@@ -1351,6 +1338,6 @@ mod tests {
         let b = Point::new(30.0, 5.0, 5.0);
         let (t0, t1) = footprint_interval(&c, 0.0, &a, &b);
         assert!((t0 - 1.0 / 3.0).abs() < 1e-12 && (t1 - 2.0 / 3.0).abs() < 1e-12);
-        assert!((entry_parameter(&c, &a, &b) - 1.0 / 3.0).abs() < 1e-12);
+        assert!((c.segment_entry(&a, &b) - 1.0 / 3.0).abs() < 1e-12);
     }
 }
