@@ -1,27 +1,25 @@
 //! `host-sim plan` on a paper mission, as a user runs it; the written trajectory is judged
 //! again from the file, so the report cannot say what the samples do not show.
 
+use std::path::PathBuf;
 use std::process::Command;
 
 use host_sim::judge::judge;
 use host_sim::trajectory::Trajectory;
 use planner_core::mission::Mission;
 
-#[test]
-fn one_face_from_the_side_is_searched_without_collision_and_ends_in_the_goal() {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = std::env::temp_dir().join(format!("host-sim-plan-{}", std::process::id()));
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// Runs `host-sim plan MISSION ARGS --out <tmp>/NAME` from the workspace root; returns the
+/// output folder, stdout and the parsed report.json. The run must succeed.
+fn plan(mission: &str, args: &[&str], name: &str) -> (PathBuf, String, serde_json::Value) {
+    let out = std::env::temp_dir().join(format!("{name}-{}", std::process::id()));
     let run = Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        // A node limit, not the clock, bounds each window: the same flight on any machine.
-        .args([
-            "plan",
-            "missions/paper-face-side.toml",
-            "--max-nodes",
-            "100",
-        ])
-        .args(["--budget-ms", "60000", "--out"])
+        .args(["plan", mission])
+        .args(args)
+        .arg("--out")
         .arg(&out)
-        .current_dir(root)
+        .current_dir(ROOT)
         .output()
         .expect("host-sim runs");
     assert!(
@@ -29,11 +27,20 @@ fn one_face_from_the_side_is_searched_without_collision_and_ends_in_the_goal() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
+    let report = std::fs::read_to_string(out.join("report.json")).unwrap();
     let stdout = String::from_utf8(run.stdout).unwrap();
-    assert!(stdout.contains("cubes visited 9/9"), "{stdout}");
+    (out, stdout, serde_json::from_str(&report).unwrap())
+}
 
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+#[test]
+fn one_face_from_the_side_is_searched_without_collision_and_ends_in_the_goal() {
+    // A node limit, not the clock, bounds each window: the same flight on any machine.
+    let (out, stdout, report) = plan(
+        "missions/paper-face-side.toml",
+        &["--max-nodes", "100", "--budget-ms", "60000"],
+        "host-sim-plan",
+    );
+    assert!(stdout.contains("cubes visited 9/9"), "{stdout}");
     let verdict = &report["verdict"];
     assert_eq!(verdict["all_faces_searched"], true, "{verdict}");
     assert_eq!(verdict["collisions"], 0);
@@ -50,7 +57,7 @@ fn one_face_from_the_side_is_searched_without_collision_and_ends_in_the_goal() {
     }
 
     // Re-judge from trajectory.csv alone.
-    let mission = Mission::load(format!("{root}/missions/paper-face-side.toml")).unwrap();
+    let mission = Mission::load(format!("{ROOT}/missions/paper-face-side.toml")).unwrap();
     let file = std::fs::File::open(out.join("trajectory.csv")).unwrap();
     let again = judge(&mission, &Trajectory::read_csv(file).unwrap());
     std::fs::remove_dir_all(&out).unwrap();
@@ -65,27 +72,11 @@ fn one_face_from_the_side_is_searched_without_collision_and_ends_in_the_goal() {
 #[test]
 fn a_goal_no_path_reaches_in_time_ends_with_a_verdict_not_a_hang() {
     // Two steps of flight: the search cannot finish; the run ends and says so.
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let out = std::env::temp_dir().join(format!("host-sim-plan-short-{}", std::process::id()));
-    let run = Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        .args([
-            "plan",
-            "missions/paper-q09.toml",
-            "--max-steps",
-            "2",
-            "--out",
-        ])
-        .arg(&out)
-        .current_dir(root)
-        .output()
-        .expect("host-sim runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    let (out, _, report) = plan(
+        "missions/paper-q09.toml",
+        &["--max-steps", "2"],
+        "host-sim-plan-short",
     );
-    let report: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     std::fs::remove_dir_all(&out).unwrap();
     assert_eq!(report["verdict"]["all_faces_searched"], false);
     assert_eq!(report["verdict"]["passed"], false);
