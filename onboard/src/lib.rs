@@ -1,1 +1,8 @@
-//! The onboard planner process: talks to the flight controller over iceoryx2 (to come).
+//! The onboard planner process: the rolling horizon of planner-core between the flight
+//! controller and the ground, over iceoryx2 shared memory.
+//!
+//! - [`contract`]: the messages both sides exchange.
+//! - [`link`]: the services, opened in one place with one set of QoS settings.
+
+pub mod contract;
+pub mod link;

@@ -349,7 +349,7 @@ impl Horizon {
         &self.plan
     }
 
-    /// The camera triggers of the last period.
+    /// The camera triggers of the last observation (or period).
     pub fn triggers(&self) -> &[Trigger] {
         &self.triggers
     }
@@ -363,7 +363,7 @@ impl Horizon {
         budget: Duration,
     ) -> (Vector3<f64>, StepReport) {
         let start = clock.now();
-        self.mark_visited(state);
+        self.observe(state);
         let next = self.load_targets(state);
         let solids_left_out = self.load_obstacles(state);
         let aim = self.aim(state, next);
@@ -498,7 +498,11 @@ impl Horizon {
     }
 
     /// Marks every unvisited target whose region holds the vehicle, and records a trigger.
-    fn mark_visited(&mut self, state: &State) {
+    /// Marks the targets whose interior region holds `state` as visited and returns their
+    /// camera triggers (empty when none is new). [`Horizon::step`] observes its state
+    /// first; a caller with states between periods (onboard at the flight controller's
+    /// rate) observes each of them, so a region passed through between periods still counts.
+    pub fn observe(&mut self, state: &State) -> &[Trigger] {
         self.triggers.clear();
         let p = state.position_m;
         for (i, t) in self.route.targets.iter().enumerate() {
@@ -512,6 +516,7 @@ impl Horizon {
                 });
             }
         }
+        &self.triggers
     }
 
     /// The next unvisited targets in route order (the goal once all are visited) that the
