@@ -183,6 +183,29 @@ impl Dynamics {
         State::from_vector(&x)
     }
 
+    /// The input that brakes `x` toward rest as hard as the bounds allow: the one that would
+    /// zero the velocity in one step of eq `agent_dynamics`,
+    /// `(1 - eta) v + dT/m (u - u_g) = 0`, clamped to the input bounds.
+    pub fn braking_input_n(&self, x: &State) -> Vector3<f64> {
+        let wanted = self.gravity_force_n()
+            - x.velocity_mps * (self.mass_kg * (1.0 - self.drag) / self.dt_s);
+        self.input_n.clamp(&wanted)
+    }
+
+    /// Steps of [`Dynamics::braking_input_n`] until every velocity component of `x` is below
+    /// `tolerance_mps`, at most `max_steps` (returned when the vehicle cannot stop in time).
+    /// Sinking brakes slowest: only the hover margin of the thrust pushes up.
+    pub fn braking_steps(&self, x: &State, tolerance_mps: f64, max_steps: usize) -> usize {
+        let mut x = *x;
+        for k in 0..max_steps {
+            if x.velocity_mps.amax() < tolerance_mps {
+                return k;
+            }
+            x = self.step(&x, &self.braking_input_n(&x));
+        }
+        max_steps
+    }
+
     /// The speed the vehicle settles at under a constant net force `f` per axis:
     /// `v = (1 - eta) v + dT f / m` gives `v = dT f / (m eta)`, metres per second.
     pub fn terminal_speed_mps(&self, net_force_n: f64) -> f64 {
@@ -193,6 +216,30 @@ impl Dynamics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn braking_stops_level_flight_in_one_step_and_a_sink_in_eight() {
+        let d = Dynamics::paper_evaluation();
+        let moving = |v: Vector3<f64>| State {
+            position_m: Vector3::new(0.0, 0.0, 50.0),
+            velocity_mps: v,
+        };
+        assert_eq!(d.braking_steps(&moving(Vector3::zeros()), 0.5, 20), 0);
+        // 10 m/s level: u_x = -m (1 - eta) v / dT = -26.8 N, inside the bounds.
+        assert_eq!(
+            d.braking_steps(&moving(Vector3::new(10.0, 0.0, 0.0)), 1e-9, 20),
+            1
+        );
+        // Sinking at 15 m/s only the hover margin a = dT (35 - m g) / m pushes up:
+        // v_k = a / eta + (v_0 - a / eta) (1 - eta)^k until one step can stop it
+        // (|v| <= a / (1 - eta)); closed form gives v_7 = -0.63 m/s, stopped at step 8.
+        let sink = moving(Vector3::new(0.0, 0.0, -15.0));
+        let a = d.dt_s * (d.input_n.max.z - d.hover_input_n().z) / d.mass_kg;
+        let v7 = a / d.drag + (-15.0 - a / d.drag) * (1.0 - d.drag).powi(7);
+        assert!(v7.abs() <= a / (1.0 - d.drag) && v7.abs() > 0.5);
+        assert_eq!(d.braking_steps(&sink, 1e-9, 20), 8);
+        assert_eq!(d.braking_steps(&sink, 1e-9, 5), 5, "capped");
+    }
 
     #[test]
     fn one_step_matches_hand_integration() {

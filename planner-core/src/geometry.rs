@@ -225,6 +225,17 @@ impl Cuboid {
         }
     }
 
+    /// The cuboid shrunk by `margin` on every side, but never past its centre on any axis
+    /// (a thin box becomes its mid-plane there, not an inverted box).
+    pub fn shrunk(&self, margin: f64) -> Cuboid {
+        let half = (self.max - self.min) / 2.0;
+        let m = half.map(|h| margin.clamp(0.0, h));
+        Cuboid {
+            min: self.min + m,
+            max: self.max - m,
+        }
+    }
+
     /// The common part of two cuboids, if it has volume.
     pub fn intersection(&self, other: &Cuboid) -> Option<Cuboid> {
         Cuboid::new(self.min.sup(&other.min), self.max.inf(&other.max)).ok()
@@ -345,6 +356,20 @@ mod tests {
 
     fn unit_box() -> Cuboid {
         Cuboid::new(Point::new(0.0, 0.0, 0.0), Point::new(2.0, 4.0, 6.0)).unwrap()
+    }
+
+    #[test]
+    fn shrinking_stops_at_the_centre() {
+        let s = unit_box().shrunk(1.5);
+        // x extent 2: at most 1 off each side, down to the mid-plane x = 1.
+        assert_eq!(s.min, Point::new(1.0, 1.5, 1.5));
+        assert_eq!(s.max, Point::new(1.0, 2.5, 4.5));
+        assert_eq!(unit_box().shrunk(0.0), unit_box());
+        assert_eq!(
+            unit_box().shrunk(-1.0),
+            unit_box(),
+            "a negative margin grows nothing"
+        );
     }
 
     #[test]

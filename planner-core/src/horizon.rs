@@ -161,6 +161,11 @@ pub struct HorizonSettings {
     /// to the goal by G_3 within `T`; a short window has no such pull, so with `w1 = 0` it
     /// would hover. This floor is the cost-to-go of distance still to fly.
     pub min_path_weight: f64,
+    /// How far inside each target region (and the goal) the window plans its visit, metres.
+    /// An optimal plan touches a region's boundary; a vehicle that tracks it from outside
+    /// would approach that boundary without ever crossing it, and hover there. Visits are
+    /// still marked on the full region ([`Horizon::observe`]).
+    pub visit_margin_m: f64,
 }
 
 impl Default for HorizonSettings {
@@ -176,6 +181,7 @@ impl Default for HorizonSettings {
             max_nodes: 20_000,
             skip_cost: 1e5,
             min_path_weight: 0.05,
+            visit_margin_m: 0.25,
         }
     }
 }
@@ -246,6 +252,12 @@ impl core::fmt::Display for HorizonError {
 }
 
 impl std::error::Error for HorizonError {}
+
+/// Distance within which the aim counts a detour corner as reached, metres.
+const CORNER_REACHED_M: f64 = 1.0;
+
+/// Speed below which the vehicle counts as braked, m/s.
+const BRAKED_MPS: f64 = 0.5;
 
 /// The rolling-horizon controller of one mission. All storage is made by [`Horizon::new`].
 pub struct Horizon {
@@ -491,13 +503,16 @@ impl Horizon {
         let target = self.targets.last().map_or(next, |t| t.region.center());
         let airspace = Airspace::new(&self.solids, self.envelope);
         let path = self.model.leg_path(&state.position_m, &target, &airspace);
-        match path.points.get(1) {
-            Some(corner) if path.points.len() > 2 => *corner,
-            _ => target,
-        }
+        // A corner the vehicle already holds (above a wall's near edge, say) pulls nowhere:
+        // the next one does.
+        let corners = &path.points[1..path.points.len().saturating_sub(1).max(1)];
+        corners
+            .iter()
+            .find(|c| (*c - state.position_m).norm() > CORNER_REACHED_M)
+            .copied()
+            .unwrap_or(target)
     }
 
-    /// Marks every unvisited target whose region holds the vehicle, and records a trigger.
     /// Marks the targets whose interior region holds `state` as visited and returns their
     /// camera triggers (empty when none is new). [`Horizon::step`] observes its state
     /// first; a caller with states between periods (onboard at the flight controller's
@@ -521,14 +536,18 @@ impl Horizon {
 
     /// The next unvisited targets in route order (the goal once all are visited) that the
     /// travel model says the window can reach with time to spare: a target beyond the window
-    /// only multiplies the search, so it is left to the aim. Returns the centre of the next target or goal, which
-    /// the aim falls back to when none is in reach.
+    /// only multiplies the search, so it is left to the aim. Returns the centre of the next
+    /// target or goal, which the aim falls back to when none is in reach.
     fn load_targets(&mut self, state: &State) -> Point {
         self.targets.clear();
-        // The travel model leaves out acceleration; the window must also end at rest. Take
-        // off the velocity's time constant dT / eta (5 s for the paper's vehicle) for both.
+        // The window must end at rest: take off the time braking from the present velocity
+        // takes. (Targets are optional, so one that proves out of reach costs search, not
+        // feasibility; the velocity's time constant dT / eta, 5 s, was too cautious: the
+        // paper's missions flew 2-6% longer with it.)
         let d = &self.dynamics;
-        let horizon_s = self.settings.window.steps as f64 * d.dt_s - d.dt_s / d.drag.max(1e-3);
+        let steps = self.settings.window.steps;
+        let braking = d.braking_steps(state, BRAKED_MPS, steps);
+        let horizon_s = (steps - braking) as f64 * d.dt_s;
         let airspace = Airspace::new(&self.solids, self.envelope);
         let optional = TargetMode::Optional {
             skip_cost: self.settings.skip_cost,
@@ -553,7 +572,7 @@ impl Horizon {
                 break;
             }
             self.targets.push(Target {
-                region,
+                region: region.shrunk(self.settings.visit_margin_m),
                 mode: optional,
             });
             if region == self.goal {
@@ -593,10 +612,7 @@ impl Horizon {
         let mut x = *state;
         self.plan.states[0] = x;
         for t in 0..self.plan.inputs_n.len() {
-            // v' = (1 - eta) v + dT/m (u - u_g) = 0
-            let wanted =
-                d.gravity_force_n() - x.velocity_mps * (d.mass_kg * (1.0 - d.drag) / d.dt_s);
-            let u = d.input_n.clamp(&wanted);
+            let u = d.braking_input_n(&x);
             self.plan.inputs_n[t] = u;
             x = d.step(&x, &u);
             self.plan.states[t + 1] = x;
