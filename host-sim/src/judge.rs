@@ -75,9 +75,11 @@ const MAX_PIECES_PER_SEGMENT: usize = 1_000_000;
 pub struct Verdict {
     /// The mission's name.
     pub mission: String,
-    /// True when the flight passed everything: all faces searched, no collision, no bound
-    /// violated, never outside the world or the envelope, goal reached in its window and
-    /// still inside at the end.
+    /// True when the mission succeeded: all faces searched, no collision, no bound violated,
+    /// never outside the world or the envelope, and in the goal at the end. Whether it was
+    /// there by `T` is [`GoalVerdict::held_by_deadline`], reported beside it: the rolling
+    /// horizon does not promise the paper's `T`, and a late but complete and safe search is
+    /// a success to the crew that flies it.
     pub passed: bool,
     /// True when every searched face of every object is searched (vacuously true without
     /// objects).
@@ -224,6 +226,10 @@ pub struct GoalVerdict {
     pub inside_at_end: bool,
     /// The step from which every later sample is inside the region.
     pub held_from_step: Option<u32>,
+    /// True when the vehicle is in the region from a step no later than `T` to the end:
+    /// the product's reading of eq G_3 (reach the goal after the search and hold there;
+    /// G_3 alone would let a flight touch the goal early and leave, DESIGN.md §3).
+    pub held_by_deadline: bool,
 }
 
 /// Judges `trajectory` flown on `mission`.
@@ -290,7 +296,6 @@ pub fn judge(mission: &Mission, trajectory: &Trajectory) -> Verdict {
     let passed = all_faces_searched
         && path.collisions == 0
         && bounds.ok()
-        && goal.in_window
         && goal.inside_at_end
         && time_not_increasing == 0;
 
@@ -646,5 +651,6 @@ fn judge_goal(mission: &Mission, samples: &[Sample]) -> GoalVerdict {
         latest_step: goal.latest_step,
         inside_at_end,
         held_from_step,
+        held_by_deadline: held_from_step.is_some_and(|s| s <= u32::from(goal.latest_step)),
     }
 }

@@ -333,8 +333,25 @@ fn goal_entered_at_12_s() {
     assert_eq!(v.goal.reached_time_s, Some(12.0));
     assert!(v.goal.inside_at_end && v.goal.in_window);
     assert_eq!(v.goal.held_from_step, Some(12));
+    assert!(v.goal.held_by_deadline, "held from 12 <= T = 40");
     assert_eq!(v.mission_time_s, 20.0);
     assert_eq!(v.mission_steps, 20);
+
+    // Entered at 12, out between 30 and 44, back from 45 on: held only after T = 40.
+    let samples = (0..=50)
+        .map(|t| {
+            let y = if (30..45).contains(&t) {
+                130.0
+            } else {
+                88.0 + t.min(20) as f64
+            };
+            at(t as f64, [260.0, y, 10.0])
+        })
+        .collect();
+    let v = judged(samples);
+    assert!(v.goal.in_window && v.goal.inside_at_end);
+    assert_eq!(v.goal.held_from_step, Some(45));
+    assert!(!v.goal.held_by_deadline);
 
     // Passing through and leaving: reached, not held.
     let samples = (0..=40)
