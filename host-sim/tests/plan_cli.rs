@@ -85,3 +85,121 @@ fn a_goal_no_path_reaches_in_time_ends_with_a_verdict_not_a_hang() {
         serde_json::Value::Null
     );
 }
+
+// The paper's experiments (sec 6.2), each flown by `host-sim plan` and asserted on the
+// judge's verdict. A node limit, not the clock, bounds each window, so a flight is the same
+// on any machine. Mission time against the paper's `T` is reported in docs/results.md.
+const DETERMINISTIC: &[&str] = &["--max-nodes", "2000", "--budget-ms", "60000"];
+
+/// Flies a paper mission; returns the report and the judged trajectory.
+fn experiment(name: &str) -> (serde_json::Value, Trajectory) {
+    let (out, _, report) = plan(&format!("missions/{name}.toml"), DETERMINISTIC, name);
+    let file = std::fs::File::open(out.join("trajectory.csv")).unwrap();
+    let trajectory = Trajectory::read_csv(file).unwrap();
+    std::fs::remove_dir_all(&out).unwrap();
+    (report, trajectory)
+}
+
+/// Every face searched at `p_d >= q`, no collision, in the goal to the end.
+fn assert_searched_safely_and_home(report: &serde_json::Value, q: f64) {
+    let v = &report["verdict"];
+    assert_eq!(v["all_faces_searched"], true, "{v}");
+    assert!(v["min_p_detect"].as_f64().unwrap() >= q, "{v}");
+    assert_eq!(v["collisions"], 0, "{v}");
+    assert_eq!(v["bounds"]["input_violations"], 0, "{v}");
+    assert_eq!(v["bounds"]["velocity_violations"], 0, "{v}");
+    assert!(v["goal"]["held_from_step"].is_u64(), "{v}");
+    assert_eq!(report["cubes_visited"], report["cubes_total"]);
+}
+
+fn zone(report: &serde_json::Value) -> (u64, u64, f64) {
+    let z = &report["zones"][0];
+    (
+        z["zone"].as_u64().unwrap(),
+        z["cubes"].as_u64().unwrap(),
+        z["p_detect"].as_f64().unwrap(),
+    )
+}
+
+#[test]
+fn q09_on_four_faces_flies_zone_1_and_searches_all_36_cells() {
+    let (report, _) = experiment("paper-q09");
+    assert_eq!(zone(&report).0, 1);
+    assert_eq!(zone(&report).1, 36);
+    assert_searched_safely_and_home(&report, 0.9);
+}
+
+#[test]
+fn q07_flies_a_zone_with_fewer_cells_that_still_guarantees_0_7() {
+    let (report, _) = experiment("paper-q07");
+    let (_, cubes, p) = zone(&report);
+    assert!(cubes < 36, "{cubes}");
+    assert!(p >= 0.7, "{p}");
+    assert_searched_safely_and_home(&report, 0.7);
+}
+
+#[test]
+fn time_weight_reaches_the_goal_earlier_and_energy_weight_flies_smoother() {
+    let (time, _) = experiment("paper-weights-time");
+    let (energy, _) = experiment("paper-weights-energy");
+    assert_searched_safely_and_home(&time, 0.25);
+    assert_searched_safely_and_home(&energy, 0.25);
+    let held = |r: &serde_json::Value| r["verdict"]["goal"]["held_from_step"].as_u64().unwrap();
+    let ifp = |r: &serde_json::Value| r["verdict"]["energy_ifp_n2"].as_f64().unwrap();
+    assert!(
+        held(&time) < held(&energy),
+        "{} {}",
+        held(&time),
+        held(&energy)
+    );
+    assert!(ifp(&energy) < ifp(&time), "{} {}", ifp(&energy), ifp(&time));
+}
+
+#[test]
+fn one_face_is_searched_from_the_front_and_from_above() {
+    // From the side: the first test of this file.
+    for name in ["paper-face-front", "paper-face-above"] {
+        let (report, _) = experiment(name);
+        assert_searched_safely_and_home(&report, 0.9);
+    }
+}
+
+/// The wall's box (the missions' only obstacle).
+fn wall(name: &str) -> planner_core::geometry::Cuboid {
+    let mission = Mission::load(format!("{ROOT}/missions/{name}.toml")).unwrap();
+    mission.obstacles[0].shape.parts[0]
+}
+
+#[test]
+fn a_wall_across_the_world_is_flown_over() {
+    let (report, trajectory) = experiment("paper-obstacle-over");
+    assert_searched_safely_and_home(&report, 0.25);
+    let wall = wall("paper-obstacle-over");
+    let over_it = trajectory.samples.iter().any(|s| {
+        let p = s.position();
+        wall.min.y <= p.y && p.y <= wall.max.y && p.z > wall.max.z
+    });
+    assert!(over_it, "never above the wall");
+}
+
+#[test]
+fn with_the_ceiling_at_the_walls_top_it_is_flown_around() {
+    let (report, trajectory) = experiment("paper-obstacle-around");
+    assert_searched_safely_and_home(&report, 0.25);
+    let wall = wall("paper-obstacle-around");
+    let beside = trajectory.samples.iter().any(|s| {
+        let p = s.position();
+        wall.min.y <= p.y && p.y <= wall.max.y && (p.x < wall.min.x || p.x > wall.max.x)
+    });
+    assert!(beside, "never passed beside the wall");
+    assert!(trajectory.samples.iter().all(|s| s.position().z <= 60.0));
+}
+
+#[test]
+fn two_objects_are_both_searched() {
+    let (report, _) = experiment("paper-two-objects");
+    assert_eq!(report["zones"].as_array().unwrap().len(), 2);
+    let v = &report["verdict"];
+    assert_eq!(v["objects"].as_array().unwrap().len(), 2);
+    assert_searched_safely_and_home(&report, 0.25);
+}
