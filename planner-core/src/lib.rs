@@ -46,4 +46,6 @@ pub mod lp;
 #[cfg(feature = "solver")]
 pub mod miqp;
 #[cfg(feature = "solver")]
+pub mod reference;
+#[cfg(feature = "solver")]
 pub mod window;
