@@ -1,8 +1,23 @@
 //! The onboard planner process: the rolling horizon of planner-core between the flight
-//! controller and the ground, over iceoryx2 shared memory.
+//! controller and the ground, over iceoryx2 shared memory (docs/protocol.md).
 //!
 //! - [`contract`]: the messages both sides exchange.
 //! - [`link`]: the services, opened in one place with one set of QoS settings.
+//! - [`config`]: the command line and the settings it gives.
+//! - [`safety`]: which states the planner may trust, and why it holds otherwise.
+//! - [`setpoint`]: setpoints interpolated from the plan of the last period.
+//! - [`streaming`]: the solver's clock that keeps the setpoints going during a solve.
+//! - [`flight`]: one mission being flown (route, horizon, periods, camera, heading).
+//! - [`pilot`]: what onboard does with each message: modes, holds, status, uploads.
+//! - [`runner`]: the iceoryx2 `WaitSet` loop around the pilot.
 
+pub mod config;
 pub mod contract;
+pub mod flight;
 pub mod link;
+mod log;
+pub mod pilot;
+pub mod runner;
+pub mod safety;
+pub mod setpoint;
+pub mod streaming;

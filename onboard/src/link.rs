@@ -120,8 +120,10 @@ const MAX_NODES: usize = 6;
 const MAX_PUBLISHERS: usize = 3;
 /// Subscribers per service.
 const MAX_SUBSCRIBERS: usize = 4;
-/// Samples a subscriber keeps unread; the receivers here read the newest and drop the rest.
-const BUFFER: usize = 8;
+/// Samples a subscriber keeps unread. onboard observes every state, also those that arrive
+/// while it solves a window: a budget of up to one period at the 50 Hz state rate and
+/// dT = 1 s is 50 states, so 64 loses none.
+const BUFFER: usize = 64;
 /// Room for a mission upload before the first reallocation (uploads of the paper's missions
 /// are under 1 kB; larger ones grow the publisher's segment by powers of two).
 pub const UPLOAD_INITIAL_BYTES: usize = 4096;

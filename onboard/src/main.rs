@@ -1,4 +1,45 @@
-fn main() {
-    eprintln!("onboard: the iceoryx2 loop is not built yet; see `host-sim zones` for the model");
-    std::process::exit(2);
+//! `onboard`: see `onboard --help` and docs/protocol.md.
+
+use std::process::ExitCode;
+
+use clap::Parser;
+use onboard::config::{Cli, Settings};
+use onboard::runner::Runner;
+use planner_core::mission::Mission;
+
+fn main() -> ExitCode {
+    let settings = match Settings::try_from(Cli::parse()) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("onboard: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let mission = match &settings.mission {
+        Some(path) => match Mission::load(path) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                eprintln!("onboard: {}: {e}", path.display());
+                return ExitCode::from(2);
+            }
+        },
+        None => None,
+    };
+    let mut runner = match Runner::new(settings, mission) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("onboard: cannot open the services: {e}");
+            return ExitCode::FAILURE;
+        }
+    };
+    match runner.run() {
+        Ok(stop) => {
+            runner.pilot().log_stop(stop.as_str());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            runner.pilot().log_stop(&format!("error: {e}"));
+            ExitCode::FAILURE
+        }
+    }
 }

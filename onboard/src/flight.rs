@@ -1,0 +1,197 @@
+//! One mission being flown: its rolling horizon, the plan's instant on the flight
+//! controller's clock, when the next period is due, and what the camera is to do.
+
+use core::time::Duration;
+
+use planner_core::bnb::Clock;
+use planner_core::dynamics::State;
+use planner_core::geometry::FaceDir;
+use planner_core::horizon::{
+    look_direction, plan_route, Horizon, HorizonSettings, PlanSource, StepReport,
+};
+use planner_core::mission::{Mission, StartSpec};
+use planner_core::window::WindowPlan;
+
+use crate::setpoint::{plan_at, PlanPoint};
+
+/// Speed below which a vehicle in the goal counts as arrived, metres per second.
+pub const ARRIVED_SPEED_MPS: f64 = 0.2;
+
+/// Slack on "the first state with `time_s >= k dT`": FC times are sums of float ticks.
+const PERIOD_SLACK: f64 = 1e-6;
+
+/// A mission with its route planned and its horizon built.
+pub struct Flight {
+    mission: Mission,
+    horizon: Horizon,
+    /// FC time of the plan's first state; `None` before the first period.
+    plan_time_s: Option<f64>,
+    /// FC time from which the next period is due.
+    next_period_s: f64,
+    heading_rad: f64,
+    /// The face of a trigger not yet sent with a setpoint.
+    camera: Option<FaceDir>,
+}
+
+/// The yaw that looks at `face`, when the look direction is not vertical.
+fn yaw_toward(face: FaceDir) -> Option<f64> {
+    let l = look_direction(face);
+    (l.x != 0.0 || l.y != 0.0).then(|| l.y.atan2(l.x))
+}
+
+/// `mission` with its start moved to `state` (into the envelope and the speed bounds, where
+/// the measured state is just outside them); `None` when that is still refused (inside an
+/// inflated solid).
+fn starting_at(mission: &Mission, state: &State) -> Option<Mission> {
+    let e = &mission.envelope;
+    let bounds = &mission.dynamics.velocity_mps;
+    let position = state.position_m.sup(&e.min).inf(&e.max);
+    let mut spec = mission.spec().clone();
+    spec.start = StartSpec {
+        position_m: position.into(),
+        velocity_mps: bounds.clamp(&state.velocity_mps).into(),
+    };
+    Mission::new(spec).ok()
+}
+
+impl Flight {
+    /// Plans the route of `mission` from `state` (the vehicle's, not the file's start: an
+    /// onboard restarted in flight goes on from where the vehicle is) and builds its
+    /// horizon. The first period is due at once.
+    pub fn start(
+        mission: &Mission,
+        state: &State,
+        settings: HorizonSettings,
+    ) -> Result<Self, String> {
+        let mission = starting_at(mission, state).unwrap_or_else(|| mission.clone());
+        let route = plan_route(&mission).map_err(|e| format!("no route: {e}"))?;
+        let horizon =
+            Horizon::new(&mission, route, settings).map_err(|e| format!("planner: {e}"))?;
+        Ok(Self {
+            mission,
+            horizon,
+            plan_time_s: None,
+            next_period_s: f64::NEG_INFINITY,
+            heading_rad: 0.0,
+            camera: None,
+        })
+    }
+
+    /// The mission (its start is where the flight began).
+    pub fn mission(&self) -> &Mission {
+        &self.mission
+    }
+
+    /// True when a period is due at FC time `time_s`.
+    pub fn is_due(&self, time_s: f64) -> bool {
+        time_s >= self.next_period_s
+    }
+
+    /// Makes the next period due at once (after a hold: plan from where the vehicle is).
+    pub fn replan_now(&mut self) {
+        self.next_period_s = f64::NEG_INFINITY;
+    }
+
+    /// One planning period from `state` measured at FC time `time_s`.
+    pub fn period(
+        &mut self,
+        time_s: f64,
+        state: &State,
+        clock: &impl Clock,
+        budget: Duration,
+    ) -> StepReport {
+        let (_, report) = self.horizon.step(state, clock, budget);
+        let dt = self.mission.dynamics.dt_s;
+        // A shifted plan starts one step after the previous one; any other from `state`.
+        self.plan_time_s = match (report.source, self.plan_time_s) {
+            (PlanSource::Shifted, Some(t)) => Some(t + dt),
+            _ => Some(time_s),
+        };
+        self.next_period_s = ((time_s / dt + PERIOD_SLACK).floor() + 1.0) * dt;
+        self.note_triggers();
+        report
+    }
+
+    /// A state between periods: marks the targets it is in as visited.
+    pub fn observe(&mut self, state: &State) {
+        self.horizon.observe(state);
+        self.note_triggers();
+    }
+
+    fn note_triggers(&mut self) {
+        if let Some(t) = self.horizon.triggers().first() {
+            self.camera = Some(t.face);
+        }
+    }
+
+    /// The plan at FC time `time_s`; `None` before the first period.
+    pub fn plan_point(&self, time_s: f64) -> Option<PlanPoint> {
+        let start = self.plan_time_s?;
+        Some(plan_at(
+            self.horizon.plan(),
+            &self.mission.dynamics,
+            time_s - start,
+        ))
+    }
+
+    /// Copies the plan into `into` (reusing its storage: no allocation once it has the
+    /// window's size) and returns the FC time of its first state; `None` before the first
+    /// period.
+    pub fn copy_plan(&self, into: &mut WindowPlan) -> Option<f64> {
+        let plan = self.horizon.plan();
+        into.states.clone_from(&plan.states);
+        into.inputs_n.clone_from(&plan.inputs_n);
+        into.visits.clone_from(&plan.visits);
+        self.plan_time_s
+    }
+
+    /// The yaw toward the face of `camera`, else toward the face of the next target; `None`
+    /// when that face is horizontal or none is left.
+    fn yaw_for(&self, camera: Option<FaceDir>) -> Option<f64> {
+        let next = self
+            .horizon
+            .route()
+            .targets
+            .get(self.horizon.visited())
+            .map(|t| t.face);
+        camera.or(next).and_then(yaw_toward)
+    }
+
+    /// The heading [`Flight::aim`] would give now, without taking the trigger.
+    pub fn heading(&self) -> f64 {
+        self.yaw_for(self.camera).unwrap_or(self.heading_rad)
+    }
+
+    /// Where the next setpoint looks: the yaw toward the face of a trigger not yet sent,
+    /// else toward the face of the next target (unchanged when that face is horizontal or
+    /// none is left), and the trigger's look direction. Taking a trigger clears it.
+    pub fn aim(&mut self) -> (f64, Option<[f64; 3]>) {
+        let camera = self.camera.take();
+        if let Some(yaw) = self.yaw_for(camera) {
+            self.heading_rad = yaw;
+        }
+        (self.heading_rad, camera.map(|f| look_direction(f).into()))
+    }
+
+    /// Targets visited.
+    pub fn visited(&self) -> usize {
+        self.horizon.visited()
+    }
+
+    /// Targets on the route.
+    pub fn total(&self) -> usize {
+        self.horizon.route().targets.len()
+    }
+
+    /// True when every target is visited.
+    pub fn is_searched(&self) -> bool {
+        self.horizon.is_searched()
+    }
+
+    /// True when the mission is done at `state`: every target visited, in the goal, slow.
+    pub fn is_done(&self, state: &State) -> bool {
+        self.horizon.is_searched()
+            && self.mission.goal.region.contains_closed(&state.position_m)
+            && state.velocity_mps.norm() < ARRIVED_SPEED_MPS
+    }
+}

@@ -1,0 +1,500 @@
+//! What onboard does with each message, without the transport: the modes, the holds, the
+//! planning periods, the setpoints and the status (docs/protocol.md). The
+//! [`Runner`](crate::runner::Runner) feeds it from iceoryx2 and publishes what it returns,
+//! and what it streams during a solve through the callback it is given (real time only).
+
+use core::time::Duration;
+
+use nalgebra::Vector3;
+use planner_core::bnb::{Clock, StdClock};
+use planner_core::dynamics::State;
+use planner_core::horizon::{HorizonSettings, PlanSource, StepReport};
+use planner_core::mission::Mission;
+use planner_core::window::WindowPlan;
+
+use crate::config::Settings;
+use crate::contract::{
+    check_version, HoldReason, PlanSourceCode, PlannerMode, PlannerStatus, Setpoint, SetpointMode,
+    StateFlags, UploadFrame, UploadReply, VehicleState, CONTRACT_VERSION, UPLOAD_ID_BYTES,
+};
+use crate::flight::Flight;
+use crate::log::log;
+use crate::safety::check_state;
+use crate::setpoint::{holding, setpoint};
+use crate::streaming::{Frozen, StreamState, StreamingClock};
+
+/// The newest state received, good or not.
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    sequence: u64,
+    /// FC time, seconds (the newest trusted one).
+    time_s: f64,
+    /// Wall time it arrived.
+    wall: Duration,
+}
+
+/// The onboard state machine.
+pub struct Pilot {
+    horizon_settings: HorizonSettings,
+    budget_share: f64,
+    state_timeout: Duration,
+    clock: StdClock,
+    setpoint_interval: Duration,
+    /// Wall time of the last setpoint made.
+    last_setpoint_wall: Duration,
+    /// The plan before a period's solve, which setpoints are streamed from during the
+    /// solve (storage allocated once, here).
+    frozen_plan: WindowPlan,
+    /// Wall time onboard was last ready for a state: when the newest one was handled.
+    ready_since: Duration,
+    /// A mission accepted but not flown yet: its route is planned from the first good state.
+    pending: Option<Mission>,
+    flight: Option<Flight>,
+    seen: Option<Seen>,
+    /// The newest state the planner could trust.
+    last_good: Option<State>,
+    lock_step: bool,
+    hold: Option<HoldReason>,
+    /// Where the vehicle was when the mission was done.
+    landed_at: Option<Vector3<f64>>,
+    last_report: Option<StepReport>,
+    last_overrun: bool,
+    periods: u64,
+    deadline_misses: u32,
+    fallbacks: u32,
+    setpoints_sent: u64,
+    statuses_sent: u64,
+    status_due: bool,
+    announced: (PlannerMode, HoldReason),
+}
+
+/// A short lower-case name of a mode, for the log.
+fn mode_name(mode: PlannerMode) -> &'static str {
+    match mode {
+        PlannerMode::WaitingForMission => "waiting for a mission",
+        PlannerMode::WaitingForState => "waiting for a state",
+        PlannerMode::Searching => "searching",
+        PlannerMode::ToGoal => "to goal",
+        PlannerMode::Done => "done",
+        PlannerMode::SafeHold => "safe hold",
+    }
+}
+
+impl Pilot {
+    /// A pilot with `mission` (flown from the first good state) or none (waiting for an
+    /// upload).
+    pub fn new(settings: &Settings, mission: Option<Mission>) -> Self {
+        let mut pilot = Self {
+            horizon_settings: settings.horizon,
+            budget_share: settings.budget_share,
+            state_timeout: settings.state_timeout,
+            clock: StdClock::new(),
+            setpoint_interval: settings.setpoint_interval,
+            last_setpoint_wall: Duration::ZERO,
+            frozen_plan: WindowPlan::with_capacity(settings.horizon.window),
+            ready_since: Duration::ZERO,
+            pending: mission,
+            flight: None,
+            seen: None,
+            last_good: None,
+            lock_step: false,
+            hold: None,
+            landed_at: None,
+            last_report: None,
+            last_overrun: false,
+            periods: 0,
+            deadline_misses: 0,
+            fallbacks: 0,
+            setpoints_sent: 0,
+            statuses_sent: 0,
+            status_due: true,
+            announced: (PlannerMode::WaitingForMission, HoldReason::None),
+        };
+        pilot.announced = (pilot.mode(), pilot.hold_reason());
+        pilot
+    }
+
+    /// The mission flown, or accepted and waiting for a state.
+    pub fn mission(&self) -> Option<&Mission> {
+        self.flight
+            .as_ref()
+            .map(Flight::mission)
+            .or(self.pending.as_ref())
+    }
+
+    /// What onboard is doing.
+    pub fn mode(&self) -> PlannerMode {
+        match (self.mission(), &self.flight) {
+            (None, _) => PlannerMode::WaitingForMission,
+            _ if self.hold.is_some() => PlannerMode::SafeHold,
+            (_, None) => PlannerMode::WaitingForState,
+            _ if self.landed_at.is_some() => PlannerMode::Done,
+            (_, Some(f)) if f.is_searched() => PlannerMode::ToGoal,
+            _ => PlannerMode::Searching,
+        }
+    }
+
+    /// Why onboard holds; else [`HoldReason::SolverOverrun`] when the last period overran.
+    pub fn hold_reason(&self) -> HoldReason {
+        match self.hold {
+            Some(reason) => reason,
+            None if self.last_overrun => HoldReason::SolverOverrun,
+            None => HoldReason::None,
+        }
+    }
+
+    /// A state from the flight controller. Returns the setpoint answering it in lock-step
+    /// mode (after planning when a period was due). In real-time mode the setpoints due
+    /// while a period's window is solved go to `stream` as they fall due (see
+    /// [`crate::streaming`]); in lock-step `stream` is not called.
+    pub fn on_state(
+        &mut self,
+        message: &VehicleState,
+        stream: &mut dyn FnMut(Setpoint),
+    ) -> Option<Setpoint> {
+        let wall = self.clock.now();
+        let known_version = check_version(message.version).is_ok();
+        if known_version {
+            self.lock_step = message.flags.has(StateFlags::LOCK_STEP);
+        }
+        // The FC time of a message is trusted only when its version is this one's and it is
+        // finite; else the newest trusted time stands (a lock-step answer still echoes the
+        // message's sequence).
+        let time_s = if known_version && message.time_s.is_finite() {
+            message.time_s
+        } else {
+            self.seen.map_or(0.0, |s| s.time_s)
+        };
+        self.seen = Some(Seen {
+            sequence: message.sequence,
+            time_s,
+            wall,
+        });
+        let checked = self.mission().map(|m| check_state(message, &m.world));
+        match checked {
+            None => {}
+            Some(Err(reason)) => self.enter_hold(reason),
+            Some(Ok(state)) => self.on_good_state(time_s, &state, stream),
+        }
+        self.note_mode();
+        self.ready_since = self.clock.now();
+        if self.lock_step {
+            self.setpoint_at(time_s)
+        } else {
+            None
+        }
+    }
+
+    fn on_good_state(&mut self, time_s: f64, state: &State, stream: &mut dyn FnMut(Setpoint)) {
+        self.last_good = Some(*state);
+        if self.flight.is_none() {
+            let Some(mission) = self.pending.take() else {
+                return;
+            };
+            match Flight::start(&mission, state, self.horizon_settings) {
+                Ok(flight) => {
+                    log!(
+                        "t={time_s:.1}s mission {}: route of {} targets from ({:.1}, {:.1}, {:.1})",
+                        mission.name(),
+                        flight.total(),
+                        state.position_m.x,
+                        state.position_m.y,
+                        state.position_m.z
+                    );
+                    self.flight = Some(flight);
+                }
+                Err(e) => {
+                    log!("mission {} cannot be flown: {e}", mission.name());
+                    return;
+                }
+            }
+        }
+        let Some(flight) = self.flight.as_mut() else {
+            return;
+        };
+        if let Some(reason) = self.hold.take() {
+            log!("t={time_s:.1}s good state again after {reason:?}: resuming from here");
+            flight.replan_now();
+        }
+        if self.landed_at.is_some() {
+            return;
+        }
+        if flight.is_due(time_s) {
+            self.period(time_s, state, stream);
+        } else {
+            flight.observe(state);
+        }
+        if let Some(flight) = &self.flight {
+            if flight.is_done(state) {
+                log!(
+                    "t={time_s:.1}s done: {}/{} targets, in the goal",
+                    flight.visited(),
+                    flight.total()
+                );
+                self.landed_at = Some(state.position_m);
+            }
+        }
+    }
+
+    fn period(&mut self, time_s: f64, state: &State, stream: &mut dyn FnMut(Setpoint)) {
+        let Some(flight) = self.flight.as_mut() else {
+            return;
+        };
+        let dynamics = flight.mission().dynamics;
+        let budget = Duration::from_secs_f64(self.budget_share * dynamics.dt_s);
+        // The plan as it is before the solve (the horizon shifts its own first), for the
+        // setpoints due during the solve: none in lock-step, none before the first plan.
+        let plan_time_s = flight.copy_plan(&mut self.frozen_plan);
+        let frozen = match (self.lock_step, plan_time_s, self.seen) {
+            (false, Some(plan_time_s), Some(seen)) => Some(Frozen {
+                plan: &self.frozen_plan,
+                plan_time_s,
+                dynamics,
+                heading_rad: flight.heading(),
+                state_time_s: seen.time_s,
+                state_wall: seen.wall,
+                state_sequence: seen.sequence,
+            }),
+            _ => None,
+        };
+        let clock = StreamingClock::new(
+            self.clock,
+            self.setpoint_interval,
+            StreamState {
+                last_sent: self.last_setpoint_wall,
+                sequence: self.setpoints_sent,
+            },
+            frozen,
+            stream,
+        );
+        let report = flight.period(time_s, state, &clock, budget);
+        let streamed = clock.streamed();
+        let after = clock.state();
+        self.last_setpoint_wall = after.last_sent;
+        self.setpoints_sent = after.sequence;
+        // Over the budget by more than one QP solve: the solver could not stop in time.
+        let per_qp = if report.qp_solves > 0 {
+            report.solve_time.div_f64(report.qp_solves as f64)
+        } else {
+            Duration::ZERO
+        };
+        let overrun = report.solve_time > budget + per_qp;
+        self.periods += 1;
+        self.deadline_misses += u32::from(overrun);
+        self.fallbacks += u32::from(report.source != PlanSource::Optimal);
+        self.last_overrun = overrun;
+        self.last_report = Some(report);
+        self.status_due = true;
+        let source = match report.source {
+            PlanSource::Optimal => "optimal",
+            PlanSource::Incumbent { .. } => "incumbent",
+            PlanSource::Shifted => "shifted",
+            PlanSource::Braking => "braking",
+        };
+        let (visited, total) = (flight.visited(), flight.total());
+        log!(
+            "t={time_s:.1}s period {} {} {visited}/{total} solve {:.1}ms {source} nodes {} gap {:.3}{}{}",
+            self.periods,
+            mode_name(self.mode()),
+            report.solve_time.as_secs_f64() * 1e3,
+            report.nodes,
+            gap(&report.source),
+            if overrun { " OVERRUN" } else { "" },
+            Streamed(streamed)
+        );
+    }
+
+    fn enter_hold(&mut self, reason: HoldReason) {
+        if self.hold != Some(reason) {
+            match self.last_good {
+                Some(p) => log!(
+                    "hold ({reason:?}) at ({:.1}, {:.1}, {:.1})",
+                    p.position_m.x,
+                    p.position_m.y,
+                    p.position_m.z
+                ),
+                None => log!("hold ({reason:?}): no good state yet, nothing to hold at"),
+            }
+        }
+        self.hold = Some(reason);
+    }
+
+    /// The state deadline passed: the flight controller is silent when no state came for the
+    /// state timeout since onboard was ready for one (a long solve is not the FC's silence:
+    /// in lock-step it waits for the answer).
+    pub fn on_silence(&mut self) {
+        let waited = self.clock.now().saturating_sub(self.ready_since);
+        if waited < self.state_timeout {
+            return;
+        }
+        if self.mission().is_some() && (self.last_good.is_some() || self.hold.is_some()) {
+            self.enter_hold(HoldReason::StaleState);
+            self.note_mode();
+        }
+    }
+
+    /// The setpoint interval: a setpoint in real-time mode, and while the flight controller
+    /// is silent (a hold, in either mode).
+    pub fn on_tick(&mut self) -> Option<Setpoint> {
+        let silent = self.hold == Some(HoldReason::StaleState);
+        if self.lock_step && !silent {
+            return None;
+        }
+        let seen = self.seen?;
+        let since = self.clock.now().saturating_sub(seen.wall);
+        self.setpoint_at(seen.time_s + since.as_secs_f64())
+    }
+
+    /// The setpoint for FC time `time_s`: hold, land, or track the plan.
+    fn setpoint_at(&mut self, time_s: f64) -> Option<Setpoint> {
+        let dynamics = self.mission()?.dynamics;
+        let (mode, point) = match (self.hold, self.landed_at, self.last_good) {
+            (Some(_), _, Some(good)) => (SetpointMode::Hold, holding(good.position_m, &dynamics)),
+            (Some(_), _, None) => return None,
+            (None, Some(at), _) => (SetpointMode::Land, holding(at, &dynamics)),
+            (None, None, _) => (
+                SetpointMode::Track,
+                self.flight.as_ref()?.plan_point(time_s)?,
+            ),
+        };
+        let (heading, camera) = self.flight.as_mut().map_or((0.0, None), Flight::aim);
+        let mut out = setpoint(mode, time_s, &point, heading);
+        if let Some(axis) = camera {
+            out.camera_trigger = 1;
+            out.camera_axis = axis;
+        }
+        self.setpoints_sent += 1;
+        self.last_setpoint_wall = self.clock.now();
+        out.sequence = self.setpoints_sent;
+        out.state_sequence = self.seen.map_or(0, |s| s.sequence);
+        Some(out)
+    }
+
+    /// A mission upload: the reply, and on accept the new mission flown from the vehicle's
+    /// current state. A refused upload leaves the mission flown as it was.
+    pub fn on_upload(&mut self, payload: &[u8]) -> UploadReply {
+        let Some(frame) = UploadFrame::parse(payload) else {
+            let text = format!(
+                "upload of {} bytes is shorter than its {UPLOAD_ID_BYTES}-byte id",
+                payload.len()
+            );
+            log!("{text}");
+            return UploadReply::reject(0, &text);
+        };
+        let refuse = |text: String| {
+            log!("upload {} refused: {text}", frame.id);
+            UploadReply::reject(frame.id, &text)
+        };
+        let mission = match Mission::decode(frame.mission) {
+            Ok(m) => m,
+            Err(e) => return refuse(e.to_string()),
+        };
+        let reply = UploadReply::accept(frame.id, mission.name());
+        match self.last_good {
+            Some(state) => match Flight::start(&mission, &state, self.horizon_settings) {
+                Ok(flight) => {
+                    self.flight = Some(flight);
+                    self.pending = None;
+                }
+                Err(e) => return refuse(e),
+            },
+            None => {
+                self.flight = None;
+                self.pending = Some(mission);
+            }
+        }
+        self.landed_at = None;
+        self.last_overrun = false;
+        log!("upload {} accepted: mission {}", frame.id, reply.text());
+        self.note_mode();
+        reply
+    }
+
+    fn note_mode(&mut self) {
+        let now = (self.mode(), self.hold_reason());
+        if now != self.announced {
+            if now.0 != self.announced.0 {
+                log!("mode {}", mode_name(now.0));
+            }
+            self.announced = now;
+            self.status_due = true;
+        }
+    }
+
+    /// The status, when one is due (a period ran or the mode changed since the last one).
+    pub fn take_status(&mut self) -> Option<PlannerStatus> {
+        if !core::mem::take(&mut self.status_due) {
+            return None;
+        }
+        self.statuses_sent += 1;
+        Some(self.status())
+    }
+
+    /// The status now (its sequence is that of the last status taken).
+    pub fn status(&self) -> PlannerStatus {
+        let report = self.last_report.as_ref();
+        let (visited, total) = self
+            .flight
+            .as_ref()
+            .map_or((0, 0), |f| (f.visited(), f.total()));
+        PlannerStatus {
+            version: CONTRACT_VERSION,
+            mode: self.mode().into(),
+            hold_reason: self.hold_reason().into(),
+            plan_source: report
+                .map_or(PlanSourceCode::None, |r| match r.source {
+                    PlanSource::Optimal => PlanSourceCode::Optimal,
+                    PlanSource::Incumbent { .. } => PlanSourceCode::Incumbent,
+                    PlanSource::Shifted => PlanSourceCode::Shifted,
+                    PlanSource::Braking => PlanSourceCode::Braking,
+                })
+                .into(),
+            sequence: self.statuses_sent,
+            time_s: self.seen.map_or(0.0, |s| s.time_s),
+            periods: self.periods,
+            targets_visited: visited as u32,
+            targets_total: total as u32,
+            last_solve_ms: report.map_or(0.0, |r| r.solve_time.as_secs_f64() * 1e3),
+            nodes: report.map_or(0, |r| r.nodes),
+            gap: report.map_or(f64::INFINITY, |r| gap(&r.source)),
+            deadline_misses: self.deadline_misses,
+            fallbacks: self.fallbacks,
+        }
+    }
+
+    /// Logs the final line: why onboard stops and what it did.
+    pub fn log_stop(&self, why: &str) {
+        let s = self.status();
+        log!(
+            "stopped ({why}): mode {}, {} periods, {}/{} targets, {} deadline misses, {} fallbacks, {} setpoints",
+            mode_name(self.mode()),
+            s.periods,
+            s.targets_visited,
+            s.targets_total,
+            s.deadline_misses,
+            s.fallbacks,
+            self.setpoints_sent
+        );
+    }
+}
+
+/// ` streamed N` in a period's log line when setpoints were streamed during its solve.
+struct Streamed(u32);
+
+impl core::fmt::Display for Streamed {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.0 > 0 {
+            write!(f, " streamed {}", self.0)?;
+        }
+        Ok(())
+    }
+}
+
+/// The relative gap of a period: 0 solved, the incumbent's, infinite without one.
+fn gap(source: &PlanSource) -> f64 {
+    match source {
+        PlanSource::Optimal => 0.0,
+        PlanSource::Incumbent { gap } => *gap,
+        PlanSource::Shifted | PlanSource::Braking => f64::INFINITY,
+    }
+}

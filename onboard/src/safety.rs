@@ -1,0 +1,73 @@
+//! Which states the planner may trust (docs/protocol.md, "Safety").
+
+use nalgebra::Vector3;
+use planner_core::dynamics::State;
+use planner_core::geometry::Cuboid;
+
+use crate::contract::{check_version, HoldReason, VehicleState};
+
+/// The planner's state of a received message, or why onboard must hold instead: another
+/// contract version ([`HoldReason::VersionMismatch`], checked before anything else is read),
+/// a NaN or infinite field ([`HoldReason::InvalidState`]), or a position outside the
+/// mission's world box ([`HoldReason::OutOfWorld`]).
+pub fn check_state(message: &VehicleState, world: &Cuboid) -> Result<State, HoldReason> {
+    check_version(message.version).map_err(|_| HoldReason::VersionMismatch)?;
+    let finite = [message.time_s, message.heading_rad]
+        .iter()
+        .chain(&message.position_m)
+        .chain(&message.velocity_mps)
+        .all(|v| v.is_finite());
+    if !finite {
+        return Err(HoldReason::InvalidState);
+    }
+    let state = State {
+        position_m: Vector3::from(message.position_m),
+        velocity_mps: Vector3::from(message.velocity_mps),
+    };
+    if !world.contains_closed(&state.position_m) {
+        return Err(HoldReason::OutOfWorld);
+    }
+    Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contract::{StateFlags, CONTRACT_VERSION};
+
+    fn message() -> VehicleState {
+        VehicleState {
+            version: CONTRACT_VERSION,
+            sequence: 1,
+            time_s: 2.0,
+            position_m: [10.0, 20.0, 5.0],
+            velocity_mps: [1.0, 0.0, 0.0],
+            heading_rad: 0.0,
+            flags: StateFlags::default(),
+        }
+    }
+
+    /// A change to a good message, and the reason it must give.
+    type Fault = (fn(&mut VehicleState), HoldReason);
+
+    #[test]
+    fn each_fault_has_its_reason() {
+        let world = Cuboid::new(Vector3::zeros(), Vector3::new(100.0, 100.0, 50.0)).unwrap();
+        assert!(check_state(&message(), &world).is_ok());
+        let faults: [Fault; 5] = [
+            (|m| m.version += 1, HoldReason::VersionMismatch),
+            (|m| m.position_m[1] = f64::NAN, HoldReason::InvalidState),
+            (
+                |m| m.velocity_mps[2] = f64::INFINITY,
+                HoldReason::InvalidState,
+            ),
+            (|m| m.time_s = f64::NAN, HoldReason::InvalidState),
+            (|m| m.position_m[2] = 50.5, HoldReason::OutOfWorld),
+        ];
+        for (fault, reason) in faults {
+            let mut m = message();
+            fault(&mut m);
+            assert_eq!(check_state(&m, &world), Err(reason));
+        }
+    }
+}

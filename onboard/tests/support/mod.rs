@@ -1,0 +1,312 @@
+//! A fake flight controller and ground station for the loop tests: onboard's [`Runner`] on
+//! a thread of the test, the fake on the test's own thread, both on an isolated iceoryx2
+//! prefix and root that are removed afterwards. Each test binary uses part of it.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use onboard::config::Settings;
+use onboard::contract::{
+    PlannerStatus, Setpoint, StateFlags, UploadFrame, UploadReply, VehicleState, CONTRACT_VERSION,
+};
+use onboard::link::{open_services, upload_publisher, LinkConfig, Services};
+use onboard::runner::{Runner, Stop};
+use planner_core::dynamics::{Dynamics, State};
+use planner_core::mission::Mission;
+
+/// A mission of the repository.
+pub fn mission(name: &str) -> Mission {
+    Mission::load(format!(
+        "{}/../missions/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("a mission of the repository")
+}
+
+/// An iceoryx2 prefix and root of this test alone; the root is removed on drop.
+pub struct Isolated {
+    pub link: LinkConfig,
+    root: PathBuf,
+}
+
+impl Isolated {
+    pub fn new(tag: &str) -> Self {
+        let pid = std::process::id();
+        let root = std::env::temp_dir().join(format!("searchplan-onboard-{tag}-{pid}"));
+        std::fs::create_dir_all(&root).expect("a temp root");
+        Self {
+            link: LinkConfig {
+                prefix: format!("sp_ob_{tag}_{pid}_"),
+                root: Some(root.clone()),
+            },
+            root,
+        }
+    }
+}
+
+impl Drop for Isolated {
+    fn drop(&mut self) {
+        std::fs::remove_dir_all(&self.root).ok();
+    }
+}
+
+/// Onboard running on a thread.
+pub struct Onboard {
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<Stop>>,
+}
+
+impl Onboard {
+    /// Starts onboard with `settings` and `mission`; `before_run` runs on its thread first.
+    pub fn start(
+        settings: Settings,
+        mission: Option<Mission>,
+        before_run: impl FnOnce() + Send + 'static,
+    ) -> Self {
+        let (tx, rx) = mpsc::channel();
+        let thread = std::thread::spawn(move || {
+            let mut runner = Runner::new(settings, mission).expect("onboard's services");
+            tx.send(runner.stop_flag()).expect("the test waits");
+            before_run();
+            runner.run().expect("onboard's loop")
+        });
+        let stop = rx.recv().expect("onboard started");
+        Self {
+            stop,
+            thread: Some(thread),
+        }
+    }
+
+    /// Stops onboard (it wakes up at its next event at the latest) and waits for it.
+    pub fn stop(mut self, fc: &mut FakeFc) -> Stop {
+        self.stop.store(true, Ordering::Relaxed);
+        let thread = self.thread.take().expect("running");
+        while !thread.is_finished() {
+            fc.nudge();
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        thread.join().expect("onboard did not panic")
+    }
+}
+
+impl Drop for Onboard {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+    }
+}
+
+/// Settings for a test: `link`, defaults otherwise.
+pub fn settings(link: &LinkConfig) -> Settings {
+    Settings {
+        link: link.clone(),
+        ..Settings::default()
+    }
+}
+
+/// The flight controller and ground side of the contract.
+pub struct FakeFc {
+    states: Publisher<ipc::Service, VehicleState, ()>,
+    state_events: Notifier<ipc::Service>,
+    setpoints: Subscriber<ipc::Service, Setpoint, ()>,
+    setpoint_events: Listener<ipc::Service>,
+    statuses: Subscriber<ipc::Service, PlannerStatus, ()>,
+    uploads: Publisher<ipc::Service, [u8], ()>,
+    upload_events: Notifier<ipc::Service>,
+    replies: Subscriber<ipc::Service, UploadReply, ()>,
+    _services: Services,
+    _node: Node<ipc::Service>,
+    pub sequence: u64,
+    pub time_s: f64,
+    pub state: State,
+    pub flags: u32,
+    /// Every status received so far.
+    pub status_log: Vec<PlannerStatus>,
+}
+
+/// The FC's state period, seconds (50 Hz).
+pub const STATE_DT_S: f64 = 0.02;
+
+impl FakeFc {
+    pub fn new(link: &LinkConfig, start: State) -> Self {
+        let node = link.node("fake_fc").expect("a node");
+        let services = open_services(&node).expect("services");
+        Self {
+            states: services.state.data.publisher_builder().create().unwrap(),
+            state_events: services.state.event.notifier_builder().create().unwrap(),
+            setpoints: services
+                .setpoint
+                .data
+                .subscriber_builder()
+                .create()
+                .unwrap(),
+            setpoint_events: services.setpoint.event.listener_builder().create().unwrap(),
+            statuses: services.status.data.subscriber_builder().create().unwrap(),
+            uploads: upload_publisher(&services).unwrap(),
+            upload_events: services.upload.event.notifier_builder().create().unwrap(),
+            replies: services.reply.data.subscriber_builder().create().unwrap(),
+            _services: services,
+            _node: node,
+            sequence: 0,
+            time_s: 0.0,
+            state: start,
+            flags: StateFlags::LOCK_STEP,
+            status_log: Vec::new(),
+        }
+    }
+
+    /// The current state as a message (the next sequence number).
+    pub fn message(&mut self) -> VehicleState {
+        self.sequence += 1;
+        VehicleState {
+            version: CONTRACT_VERSION,
+            sequence: self.sequence,
+            time_s: self.time_s,
+            position_m: self.state.position_m.into(),
+            velocity_mps: self.state.velocity_mps.into(),
+            heading_rad: 0.0,
+            flags: StateFlags(self.flags),
+        }
+    }
+
+    /// Publishes `message` and notifies.
+    pub fn publish(&mut self, message: VehicleState) {
+        self.states.send_copy(message).unwrap();
+        self.state_events.notify().unwrap();
+    }
+
+    /// Wakes onboard with a notification and no sample.
+    pub fn nudge(&self) {
+        self.state_events.notify().ok();
+    }
+
+    /// The next setpoint that `accept` takes, within `timeout`.
+    pub fn setpoint_where(
+        &mut self,
+        timeout: Duration,
+        mut accept: impl FnMut(&Setpoint) -> bool,
+    ) -> Option<Setpoint> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            while let Some(sample) = self.setpoints.receive().unwrap() {
+                if accept(sample.payload()) {
+                    return Some(*sample.payload());
+                }
+            }
+            let left = deadline.checked_duration_since(Instant::now())?;
+            self.setpoint_events
+                .timed_wait(|_| {}, left.min(Duration::from_millis(10)))
+                .ok();
+        }
+    }
+
+    /// Every setpoint received within `window`.
+    pub fn setpoints_for(&mut self, window: Duration) -> Vec<Setpoint> {
+        let mut out = Vec::new();
+        self.setpoint_where(window, |s| {
+            out.push(*s);
+            false
+        });
+        out
+    }
+
+    /// Sends `message` and waits for the setpoint answering it (lock-step).
+    pub fn exchange(&mut self, message: VehicleState) -> Setpoint {
+        let sequence = message.sequence;
+        self.publish(message);
+        self.setpoint_where(Duration::from_secs(30), |s| s.state_sequence == sequence)
+            .unwrap_or_else(|| panic!("no setpoint answered state {sequence}"))
+    }
+
+    /// One lock-step exchange from the current state, then the vehicle moves for one state
+    /// period along the setpoint (perfect tracking: eq `agent_dynamics` over the part of
+    /// the step, from the setpoint's state under its force).
+    pub fn fly(&mut self, dynamics: &Dynamics) -> Setpoint {
+        let message = self.message();
+        let setpoint = self.exchange(message);
+        self.follow(&setpoint, dynamics);
+        setpoint
+    }
+
+    /// Moves the vehicle one state period along `setpoint`.
+    pub fn follow(&mut self, setpoint: &Setpoint, dynamics: &Dynamics) {
+        let from = State {
+            position_m: setpoint.position_m.into(),
+            velocity_mps: setpoint.velocity_mps.into(),
+        };
+        let part = Dynamics {
+            dt_s: STATE_DT_S,
+            drag: dynamics.drag * STATE_DT_S / dynamics.dt_s,
+            ..*dynamics
+        };
+        self.state = part.step(&from, &setpoint.force_n.into());
+        self.time_s += STATE_DT_S;
+    }
+
+    /// Reads the statuses published so far into [`FakeFc::status_log`]; the newest.
+    pub fn latest_status(&mut self) -> Option<PlannerStatus> {
+        while let Some(sample) = self.statuses.receive().unwrap() {
+            self.status_log.push(*sample.payload());
+        }
+        self.status_log.last().copied()
+    }
+
+    /// Waits up to `timeout` for a status that `accept` takes, the newest one received so
+    /// far included.
+    pub fn status_where(
+        &mut self,
+        timeout: Duration,
+        accept: impl Fn(&PlannerStatus) -> bool,
+    ) -> Option<PlannerStatus> {
+        let deadline = Instant::now() + timeout;
+        let mut seen = self.status_log.len().saturating_sub(1);
+        loop {
+            self.latest_status();
+            if let Some(s) = self.status_log[seen..].iter().find(|s| accept(s)) {
+                return Some(*s);
+            }
+            seen = self.status_log.len();
+            if Instant::now() > deadline {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+
+    /// Sends raw upload bytes and waits for the reply to `id`.
+    pub fn upload_raw(&mut self, payload: &[u8], id: u64) -> UploadReply {
+        let loan = self
+            .uploads
+            .loan_slice_uninit(payload.len())
+            .unwrap()
+            .write_from_fn(|i| payload[i]);
+        loan.send().unwrap();
+        self.upload_events.notify().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        loop {
+            while let Some(sample) = self.replies.receive().unwrap() {
+                if sample.payload().upload_id == id {
+                    return *sample.payload();
+                }
+            }
+            assert!(Instant::now() < deadline, "no reply to upload {id}");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Uploads `mission` bytes framed with `id`.
+    pub fn upload(&mut self, id: u64, mission: &[u8]) -> UploadReply {
+        let frame = UploadFrame { id, mission };
+        let mut bytes = vec![0; frame.len()];
+        frame.write(&mut bytes);
+        self.upload_raw(&bytes, id)
+    }
+}
