@@ -247,10 +247,15 @@ pub struct Limits {
     pub deadline: Option<Duration>,
     /// Stop after this many nodes.
     pub max_nodes: u64,
-    /// Optimal when `incumbent - bound <= max(abs_gap, rel_gap * |incumbent|)`.
+    /// Optimal when `incumbent - bound <= max(abs_gap, rel_gap * |incumbent + offset|)`.
     pub rel_gap: f64,
     /// See [`rel_gap`](Self::rel_gap).
     pub abs_gap: f64,
+    /// The constant the problem leaves out of its objective (a window's `w1 N |aim|^2`,
+    /// say), so that the relative gap is taken of the true objective. Without it a window
+    /// 300 m from the origin has an objective near `-1.3e6` and a gap of 1e-3 forgives
+    /// 1,300: enough for the shifted plan to put off a climb forever.
+    pub objective_offset: f64,
 }
 
 impl Default for Limits {
@@ -260,6 +265,7 @@ impl Default for Limits {
             max_nodes: u64::MAX,
             rel_gap: 1e-4,
             abs_gap: 1e-6,
+            objective_offset: 0.0,
         }
     }
 }
@@ -354,8 +360,9 @@ impl Outcome {
         *self = Self { x, ..Self::new(0) };
     }
 
-    fn gap(&self, lower: f64) -> f64 {
-        (self.objective - lower).max(0.0) / self.objective.abs().max(f64::MIN_POSITIVE)
+    /// The relative gap to `lower`, of the true objective (`offset` added back).
+    fn gap(&self, lower: f64, offset: f64) -> f64 {
+        (self.objective - lower).max(0.0) / (self.objective + offset).abs().max(f64::MIN_POSITIVE)
     }
 }
 
@@ -902,11 +909,12 @@ impl BranchAndBound {
             return f64::INFINITY;
         }
         let incumbent = self.outcome.objective;
-        incumbent - limits.abs_gap.max(limits.rel_gap * incumbent.abs())
+        let scale = (incumbent + limits.objective_offset).abs();
+        incumbent - limits.abs_gap.max(limits.rel_gap * scale)
     }
 
     fn verdict(&self, lower: f64, limits: &Limits, stop: Option<StopReason>) -> Status {
-        let gap = self.outcome.gap(lower);
+        let gap = self.outcome.gap(lower, limits.objective_offset);
         match (self.outcome.has_solution, stop) {
             (true, None) if lower >= self.cutoff(limits) => Status::Optimal,
             (true, None) => Status::Feasible { gap },

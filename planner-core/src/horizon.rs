@@ -166,6 +166,12 @@ pub struct HorizonSettings {
     /// would approach that boundary without ever crossing it, and hover there. Visits are
     /// still marked on the full region ([`Horizon::observe`]).
     pub visit_margin_m: f64,
+    /// The cost of each step a window target's visit waits (in units of the objective):
+    /// the time part of the cost-to-go. The window otherwise only knows the path error
+    /// toward its aim and the input fluctuation, is indifferent to when it visits once near
+    /// the aim, and a vehicle at rest one metre from a region stays there, its visit planned
+    /// a step later every period.
+    pub visit_step_cost: f64,
 }
 
 impl Default for HorizonSettings {
@@ -182,6 +188,7 @@ impl Default for HorizonSettings {
             skip_cost: 1e5,
             min_path_weight: 0.05,
             visit_margin_m: 0.25,
+            visit_step_cost: 300.0,
         }
     }
 }
@@ -392,9 +399,7 @@ impl Horizon {
         if let Err(WindowError::TargetOutOfReach(_)) = updated {
             // The goal (or a target) out of this window's reach: fly toward it instead.
             for t in &mut targets {
-                t.mode = TargetMode::Optional {
-                    skip_cost: self.settings.skip_cost,
-                };
+                t.mode = self.optional();
             }
             updated = self.window.update(&WindowInputs {
                 state: *state,
@@ -470,6 +475,7 @@ impl Horizon {
             max_nodes: self.settings.max_nodes,
             rel_gap: self.settings.rel_gap,
             abs_gap: 1e-6,
+            objective_offset: self.window.objective_offset(),
         };
         // The window's own presolve runs at every node (`Structure`), with its rounding.
         let out = self
@@ -549,9 +555,7 @@ impl Horizon {
         let braking = d.braking_steps(state, BRAKED_MPS, steps);
         let horizon_s = (steps - braking) as f64 * d.dt_s;
         let airspace = Airspace::new(&self.solids, self.envelope);
-        let optional = TargetMode::Optional {
-            skip_cost: self.settings.skip_cost,
-        };
+        let optional = self.optional();
         let unvisited = self
             .route
             .targets
@@ -604,6 +608,14 @@ impl Horizon {
         );
         let in_reach = solids.iter().filter(|s| s.distance(&p) <= reach_m).count();
         in_reach - self.obstacles.len()
+    }
+
+    /// How the window treats the targets (and the goal) it is given.
+    fn optional(&self) -> TargetMode {
+        TargetMode::Optional {
+            skip_cost: self.settings.skip_cost,
+            step_cost: self.settings.visit_step_cost,
+        }
     }
 
     /// A plan that brakes to rest as hard as the bounds allow, then holds.

@@ -96,10 +96,15 @@ pub struct WindowWeights {
 pub enum TargetMode {
     /// Must be visited inside the window.
     Required,
-    /// Visited if worth it: leaving it costs `skip_cost` (the cost-to-go of reaching it later).
+    /// Visited if worth it: leaving it costs `skip_cost` (the cost-to-go of reaching it later),
+    /// and each step the visit waits costs `step_cost` (visited at step `t`: `t step_cost`).
     Optional {
         /// The cost of not visiting it in this window.
         skip_cost: f64,
+        /// The cost of one step of delay: the time part of the cost-to-go. Without it a
+        /// window is indifferent to when it visits, and the shifted plan's visit slides one
+        /// step later every period.
+        step_cost: f64,
     },
     /// The goal: the window must end in it (at rest, by the terminal constraint).
     Terminal,
@@ -583,17 +588,21 @@ impl Window {
             }
         }
         for (slot, target) in lay.targets.iter().zip(&loaded.targets) {
-            let (required, cost) = match target.map(|t| t.mode) {
-                None => (false, 0.0),
-                Some(TargetMode::Optional { skip_cost }) => {
+            let (required, cost, step_cost) = match target.map(|t| t.mode) {
+                None => (false, 0.0, 0.0),
+                Some(TargetMode::Optional {
+                    skip_cost,
+                    step_cost,
+                }) => {
                     self.offset += skip_cost;
-                    (false, -skip_cost)
+                    (false, -skip_cost, step_cost)
                 }
-                Some(TargetMode::Required | TargetMode::Terminal) => (true, 0.0),
+                Some(TargetMode::Required | TargetMode::Terminal) => (true, 0.0, 0.0),
             };
             for (t, &z) in slot.visits.iter().enumerate() {
                 miqp.unfix_binary(z)?;
-                miqp.set_linear_cost(z, cost)?;
+                // `visits[t]` is the visit at step t + 1.
+                miqp.set_linear_cost(z, cost + step_cost * (t + 1) as f64)?;
                 if target.is_none() {
                     for (l, row) in slot.inside[t].iter().enumerate() {
                         let h = face_half_space(&lay.envelope, l);

@@ -26,6 +26,7 @@ const LIMITS: Limits = Limits {
     max_nodes: u64::MAX,
     rel_gap: 1e-9,
     abs_gap: 1e-9,
+    objective_offset: 0.0,
 };
 
 /// splitmix64: a small seeded generator, so instances are the same on every run.

@@ -59,7 +59,10 @@ fn window_updates_and_solves_allocate_only_inside_clarabel() {
     ];
     let optional = [Target {
         region: cube(Point::new(43.0, 100.0, 10.0), 5.4),
-        mode: TargetMode::Optional { skip_cost: 2000.0 },
+        mode: TargetMode::Optional {
+            skip_cost: 2000.0,
+            step_cost: 0.0,
+        },
     }];
     let inputs = |state, targets, obstacles| WindowInputs {
         state,

@@ -124,7 +124,10 @@ fn window_n2() -> Miqp {
     let target = [Target {
         region: Cuboid::new(Point::new(18.0, 4.0, 8.0), Point::new(24.0, 8.0, 12.0))
             .expect("a box"),
-        mode: TargetMode::Optional { skip_cost: 150.0 },
+        mode: TargetMode::Optional {
+            skip_cost: 150.0,
+            step_cost: 0.0,
+        },
     }];
     let inputs = WindowInputs {
         state: State {
@@ -280,6 +283,7 @@ fn scip_agrees_with_branch_and_bound() {
         let limits = Limits {
             rel_gap: 1e-9,
             abs_gap: 1e-9,
+            objective_offset: 0.0,
             ..Limits::default()
         };
         let ours = bnb.solve(None, &StdClock::new(), &limits);

@@ -34,6 +34,7 @@ fn exact() -> Limits {
         max_nodes: 200_000,
         rel_gap: 1e-9,
         abs_gap: 1e-6,
+        objective_offset: 0.0,
     }
 }
 
@@ -188,7 +189,10 @@ fn varied_windows() -> Vec<(State, [Cuboid; 2], Vec<Target>)> {
     };
     let optional = |c, side, skip_cost| Target {
         region: cube(c, side),
-        mode: TargetMode::Optional { skip_cost },
+        mode: TargetMode::Optional {
+            skip_cost,
+            step_cost: 0.0,
+        },
     };
     let moving = |p: Point, v: Vector3<f64>| State {
         position_m: p,
