@@ -1,10 +1,20 @@
 //! host-sim: the simulator of the flight controller and vehicle, and the judge of flights.
 //!
-//! For now it reports a mission's zones ([`zones_report`]); the simulator and the judge come
-//! with the mission-planner and iceoryx2 issues.
+//! - [`zones_report`]: a mission's zones.
+//! - [`nominal`]: `host-sim plan`, a flight on the nominal model without IPC, and the
+//!   [`nominal::Report`] every flight is reported with.
+//! - [`vehicle`], [`controller`], [`disturbance`], [`fc`]: the flight controller and the
+//!   vehicle; [`fly`]: `host-sim fly`, the flight controller against the onboard process.
+//! - [`judge`], [`trajectory`], [`plots`]: what a flight is judged and drawn from.
 
+pub mod controller;
+pub mod disturbance;
+pub mod fc;
+pub mod fly;
 pub mod judge;
 pub mod nominal;
 pub mod plots;
+pub mod reference;
 pub mod trajectory;
+pub mod vehicle;
 pub mod zones_report;

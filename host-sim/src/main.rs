@@ -6,6 +6,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::{Parser, Subcommand};
+use host_sim::disturbance::Disturbances;
+use host_sim::fly::FlyOptions;
 use host_sim::nominal::{fly, FlightSettings, Report};
 use host_sim::zones_report::ZonesReport;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -56,7 +58,84 @@ enum Command {
         /// Steps flown at most (default: twice the mission horizon T).
         #[arg(long)]
         max_steps: Option<usize>,
+        /// Plan with the reference planner instead: the paper's Program P2 over the whole
+        /// horizon (written to p2.lp), at the smallest horizon our branch-and-bound finds
+        /// feasible with the goal reached at its last step; judge and write it the same way.
+        #[arg(long)]
+        reference: bool,
     },
+    /// Fly a mission as the flight controller and vehicle against the onboard process over
+    /// iceoryx2 (lock-step by default), judge it and write report.json (with a "link"
+    /// section), trajectory.csv and plots. Exit code 0 only when the verdict passed.
+    Fly(Box<FlyArgs>),
+}
+
+#[derive(clap::Args)]
+struct FlyArgs {
+    /// The mission file (TOML).
+    mission: PathBuf,
+    /// Output folder (default: out/<mission name>/).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Run in real time, X times real time (default: lock-step on a simulated clock).
+    #[arg(long)]
+    speed: Option<f64>,
+    /// The onboard executable (default: `onboard` beside host-sim).
+    #[arg(long)]
+    onboard: Option<PathBuf>,
+    /// iceoryx2 prefix (default: unique per run, from the pid).
+    #[arg(long)]
+    prefix: Option<String>,
+    /// iceoryx2 root folder (default: a fresh temporary folder).
+    #[arg(long)]
+    root: Option<PathBuf>,
+    /// Use an onboard already running under --prefix/--root; the mission is uploaded.
+    #[arg(long)]
+    connect: bool,
+    /// Wind, the air's velocity, m/s: X,Y,Z.
+    #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
+    wind: Option<[f64; 3]>,
+    /// State noise: standard deviation of the published position, metres (velocity S/4 m/s).
+    #[arg(long, default_value_t = 0.0)]
+    noise_m: f64,
+    /// Setpoint latency, milliseconds of FC time.
+    #[arg(long, default_value_t = 0.0)]
+    latency_ms: f64,
+    /// Probability that a state or setpoint is lost.
+    #[arg(long, default_value_t = 0.0)]
+    drop_rate: f64,
+    /// Seed of the disturbances.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Passed to onboard: node limit per window.
+    #[arg(long)]
+    max_nodes: Option<u64>,
+    /// Passed to onboard: share of dT a solve may take.
+    #[arg(long)]
+    budget_share: Option<f64>,
+    /// End of the flight, seconds of FC time (default: 4 T dT).
+    #[arg(long)]
+    time_limit_s: Option<f64>,
+    /// Fault injection: SIGKILL the onboard child at this FC time, seconds.
+    #[arg(long)]
+    kill_onboard_at: Option<f64>,
+    /// Fault injection: start a new onboard child this many FC seconds after the kill.
+    #[arg(long)]
+    restart_onboard_after: Option<f64>,
+    /// Fault injection: stop publishing states at this FC time, seconds...
+    #[arg(long)]
+    pause_at: Option<f64>,
+    /// ...for this many seconds.
+    #[arg(long, default_value_t = 1.0)]
+    pause_for: f64,
+}
+
+fn parse_vec3(text: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|e| format!("{p:?}: {e}")))
+        .collect::<Result<_, _>>()?;
+    <[f64; 3]>::try_from(parts).map_err(|_| "expected X,Y,Z".to_owned())
 }
 
 fn load(path: &PathBuf) -> Result<Mission, ExitCode> {
@@ -77,11 +156,27 @@ fn main() -> ExitCode {
             window_targets,
             max_nodes,
             max_steps,
+            reference,
         } => {
             let mission = match load(&mission) {
                 Ok(m) => m,
                 Err(code) => return code,
             };
+            if reference {
+                let out = out.unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
+                let settings = planner_core::reference::MinTimeSettings::for_mission(&mission);
+                return match host_sim::reference::run(&mission, &settings, &out) {
+                    Ok(report) => {
+                        print!("{}", report.summary());
+                        println!("  written to {}", out.display());
+                        ExitCode::SUCCESS
+                    }
+                    Err(e) => {
+                        eprintln!("host-sim: {e}");
+                        ExitCode::FAILURE
+                    }
+                };
+            }
             let mut settings = FlightSettings::for_mission(&mission);
             settings.horizon.window.steps = window_steps;
             settings.horizon.window.targets = window_targets;
@@ -107,6 +202,7 @@ fn main() -> ExitCode {
                 }
             }
         }
+        Command::Fly(args) => fly_command(*args),
         Command::Zones { mission, json } => {
             let mission = match load(&mission) {
                 Ok(m) => m,
@@ -135,7 +231,6 @@ fn plan(
     settings: &FlightSettings,
     out: &std::path::Path,
 ) -> Result<Report, Box<dyn std::error::Error>> {
-    std::fs::create_dir_all(out)?;
     let bar = ProgressBar::new(settings.max_steps as u64);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] step {pos}/{len} {msg}")?
@@ -146,16 +241,68 @@ fn plan(
         bar.set_message(format!("cubes {visited}/{total}"));
     })?;
     bar.finish_and_clear();
-    let report = Report::new(mission, &flight);
-    std::fs::write(
-        out.join("report.json"),
-        serde_json::to_string_pretty(&report)?,
-    )?;
-    flight
-        .trajectory
-        .write_csv(std::io::BufWriter::new(std::fs::File::create(
-            out.join("trajectory.csv"),
-        )?))?;
-    host_sim::plots::write_plots(out, mission, &flight.route.zones, &flight.trajectory)?;
+    let report = Report::of_flight(mission, &flight);
+    report.write(out, mission, &flight.route, &flight.trajectory)?;
     Ok(report)
+}
+
+/// `host-sim fly`: flies, judges, writes and prints; success only when the verdict passed.
+fn fly_command(args: FlyArgs) -> ExitCode {
+    let mission = match load(&args.mission) {
+        Ok(m) => m,
+        Err(code) => return code,
+    };
+    let mut onboard_args = Vec::new();
+    if let Some(n) = args.max_nodes {
+        onboard_args.extend(["--max-nodes".to_owned(), n.to_string()]);
+    }
+    if let Some(s) = args.budget_share {
+        onboard_args.extend(["--budget-share".to_owned(), s.to_string()]);
+    }
+    let options = FlyOptions {
+        mission_path: args.mission.clone(),
+        speed: args.speed,
+        onboard: args.onboard,
+        prefix: args.prefix,
+        root: args.root,
+        connect: args.connect,
+        disturbances: Disturbances {
+            wind_mps: args.wind.unwrap_or([0.0; 3]).into(),
+            noise_m: args.noise_m,
+            latency_s: args.latency_ms / 1e3,
+            drop_rate: args.drop_rate,
+            seed: args.seed,
+        },
+        onboard_args,
+        time_limit_s: args.time_limit_s,
+        kill_onboard_at_s: args.kill_onboard_at,
+        restart_onboard_after_s: args.restart_onboard_after,
+        pause_at_s: args.pause_at,
+        pause_for_s: args.pause_for,
+    };
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
+    let result = host_sim::fly::fly(&mission, &options).and_then(|flight| {
+        let report = flight.report(&mission);
+        report
+            .write(&out, &mission, &flight.route, &flight.trajectory)
+            .map_err(|e| host_sim::fly::FlyError(e.to_string()))?;
+        Ok(report)
+    });
+    match result {
+        Ok(report) => {
+            print!("{}", report.summary());
+            println!("  written to {}", out.display());
+            if report.verdict.passed {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::FAILURE
+            }
+        }
+        Err(e) => {
+            eprintln!("host-sim: {e}");
+            ExitCode::from(3)
+        }
+    }
 }

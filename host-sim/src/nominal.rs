@@ -131,7 +131,7 @@ pub fn fly(
     })
 }
 
-/// The figures of `report.json`.
+/// The figures of `report.json`, for `plan` and `fly` alike.
 #[derive(Debug, Serialize)]
 pub struct Report {
     /// The mission's name.
@@ -148,6 +148,9 @@ pub struct Report {
     pub estimated_time_s: f64,
     /// Planning figures.
     pub planning: Planning,
+    /// The link between the flight controller and onboard (`fly` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link: Option<crate::fly::LinkFigures>,
 }
 
 /// The zone chosen for one object.
@@ -174,10 +177,68 @@ pub struct Planning {
     pub nodes: Quantiles,
     /// Periods whose input did not come from a window solved to its gap.
     pub fallbacks: Fallbacks,
+    /// Periods whose solve overran the budget by more than one QP solve, as onboard counts
+    /// them (`fly` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub deadline_misses: Option<u32>,
+}
+
+/// What one planning period reports, whoever planned it: the nominal flight's
+/// [`StepReport`] or onboard's `PlannerStatus`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeriodFigures {
+    /// Where the plan came from.
+    pub source: PlanSource,
+    /// Solve time, milliseconds.
+    pub solve_ms: f64,
+    /// Branch-and-bound nodes.
+    pub nodes: u64,
+    /// The window was refused before the solve (unknown to onboard's status).
+    pub window_error: Option<bool>,
+    /// Solids in reach left out of the window (unknown to onboard's status).
+    pub solids_left_out: Option<usize>,
+}
+
+impl From<&StepReport> for PeriodFigures {
+    fn from(r: &StepReport) -> Self {
+        Self {
+            source: r.source,
+            solve_ms: r.solve_time.as_secs_f64() * 1e3,
+            nodes: r.nodes,
+            window_error: Some(r.window_error),
+            solids_left_out: Some(r.solids_left_out),
+        }
+    }
+}
+
+impl Planning {
+    /// The figures of `periods`, with onboard's deadline-miss count when known.
+    pub fn of(periods: &[PeriodFigures], deadline_misses: Option<u32>) -> Self {
+        let count = |f: fn(&PlanSource) -> bool| periods.iter().filter(|r| f(&r.source)).count();
+        let known = |f: fn(&PeriodFigures) -> Option<bool>| {
+            periods
+                .iter()
+                .map(f)
+                .try_fold(0, |n, b| b.map(|b| n + usize::from(b)))
+        };
+        Self {
+            windows: periods.len(),
+            window_ms: Quantiles::of(periods.iter().map(|r| r.solve_ms).collect()),
+            nodes: Quantiles::of(periods.iter().map(|r| r.nodes as f64).collect()),
+            fallbacks: Fallbacks {
+                incumbent: count(|s| matches!(s, PlanSource::Incumbent { .. })),
+                shifted: count(|s| matches!(s, PlanSource::Shifted)),
+                braking: count(|s| matches!(s, PlanSource::Braking)),
+                window_errors: known(|r| r.window_error),
+                solids_left_out: known(|r| r.solids_left_out.map(|n| n > 0)),
+            },
+            deadline_misses,
+        }
+    }
 }
 
 /// Median, 99th percentile and maximum.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize)]
 pub struct Quantiles {
     /// Median.
     pub median: f64,
@@ -217,20 +278,29 @@ pub struct Fallbacks {
     pub shifted: usize,
     /// A braking plan was used.
     pub braking: usize,
-    /// Windows refused before the solve (out of reach, blocked).
-    pub window_errors: usize,
-    /// Periods in which a solid in reach did not fit the window's obstacle slots.
-    pub solids_left_out: usize,
+    /// Windows refused before the solve (out of reach, blocked); unknown for `fly`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub window_errors: Option<usize>,
+    /// Periods in which a solid in reach did not fit the window's obstacle slots; unknown
+    /// for `fly`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub solids_left_out: Option<usize>,
 }
 
 impl Report {
-    /// The report of a flight.
-    pub fn new(mission: &Mission, flight: &Flight) -> Self {
-        let verdict = judge(mission, &flight.trajectory);
+    /// The report of a flight of `mission` along `route`: the judge's verdict on
+    /// `trajectory` and the planning figures.
+    pub fn new(
+        mission: &Mission,
+        route: &Route,
+        trajectory: &Trajectory,
+        planning: Planning,
+    ) -> Self {
+        let verdict = judge(mission, trajectory);
         let zones = mission
             .objects
             .iter()
-            .zip(&flight.route.zones)
+            .zip(&route.zones)
             .map(|(o, &z)| {
                 let zone = mission.zone(o, z);
                 ZoneChoice {
@@ -241,35 +311,48 @@ impl Report {
                 }
             })
             .collect();
-        let p = &flight.periods;
-        let count = |f: fn(&PlanSource) -> bool| p.iter().filter(|r| f(&r.source)).count();
         Self {
             mission: mission.name().to_owned(),
-            cubes_visited: flight
-                .trajectory
+            cubes_visited: trajectory
                 .samples
                 .iter()
                 .filter(|s| s.camera.is_some())
                 .count(),
-            cubes_total: flight.route.targets.len(),
-            estimated_time_s: flight.route.estimated_time_s,
+            cubes_total: route.targets.len(),
+            estimated_time_s: route.estimated_time_s,
             zones,
-            planning: Planning {
-                windows: p.len(),
-                window_ms: Quantiles::of(
-                    p.iter().map(|r| r.solve_time.as_secs_f64() * 1e3).collect(),
-                ),
-                nodes: Quantiles::of(p.iter().map(|r| r.nodes as f64).collect()),
-                fallbacks: Fallbacks {
-                    incumbent: count(|s| matches!(s, PlanSource::Incumbent { .. })),
-                    shifted: count(|s| matches!(s, PlanSource::Shifted)),
-                    braking: count(|s| matches!(s, PlanSource::Braking)),
-                    window_errors: p.iter().filter(|r| r.window_error).count(),
-                    solids_left_out: p.iter().filter(|r| r.solids_left_out > 0).count(),
-                },
-            },
+            planning,
+            link: None,
             verdict,
         }
+    }
+
+    /// The report of a nominal flight.
+    pub fn of_flight(mission: &Mission, flight: &Flight) -> Self {
+        let periods: Vec<PeriodFigures> = flight.periods.iter().map(PeriodFigures::from).collect();
+        Self::new(
+            mission,
+            &flight.route,
+            &flight.trajectory,
+            Planning::of(&periods, None),
+        )
+    }
+
+    /// Writes `report.json`, `trajectory.csv` and the plots of the flight into `out`.
+    pub fn write(
+        &self,
+        out: &std::path::Path,
+        mission: &Mission,
+        route: &Route,
+        trajectory: &Trajectory,
+    ) -> Result<(), Box<dyn std::error::Error>> {
+        std::fs::create_dir_all(out)?;
+        std::fs::write(out.join("report.json"), serde_json::to_string_pretty(self)?)?;
+        trajectory.write_csv(std::io::BufWriter::new(std::fs::File::create(
+            out.join("trajectory.csv"),
+        )?))?;
+        crate::plots::write_plots(out, mission, &route.zones, trajectory)?;
+        Ok(())
     }
 
     /// A few lines for a person.
@@ -285,11 +368,12 @@ impl Report {
                 )
             })
             .collect();
-        let held = v
-            .goal
-            .held_from_step
-            .map_or("never".to_owned(), |s| s.to_string());
-        format!(
+        let held = match v.goal.held_from_step {
+            None => "never".to_owned(),
+            Some(s) if v.goal.held_by_deadline => format!("{s}, by T"),
+            Some(s) => format!("{s}, {} after T", s - u32::from(v.goal.latest_step)),
+        };
+        let mut text = format!(
             "mission {}: {}\n  zones: {}\n  cubes visited {}/{}, all faces searched: {}, min p_d: {}\n  \
              collisions: {}, in the goal from step {} (first entered at {}; window [{}, {}]), \
              mission time {:.0} s, IFP {:.1}\n  \
@@ -316,6 +400,13 @@ impl Report {
             self.planning.fallbacks.incumbent,
             self.planning.fallbacks.shifted,
             self.planning.fallbacks.braking,
-        )
+        );
+        if let Some(misses) = self.planning.deadline_misses {
+            text.push_str(&format!("  deadline misses: {misses}\n"));
+        }
+        if let Some(link) = &self.link {
+            text.push_str(&link.summary());
+        }
+        text
     }
 }

@@ -1,1 +1,162 @@
-//! End-to-end tests live in `tests/`; this crate has no library code.
+//! Helpers of the end-to-end tests in `tests/`: real `host-sim` and `onboard` processes,
+//! each run under its own iceoryx2 prefix and root.
+//!
+//! The binaries are not this package's, so `CARGO_BIN_EXE_*` does not name them. The tests
+//! build them once per test binary with `cargo build --release -p host-sim -p onboard` into
+//! the target folder this test binary runs from (release: the planner's timing is part of
+//! what is tested, and an unoptimised planner overruns its budget), and run them from there.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+
+/// The workspace root.
+pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// The target folder this test binary lives in (`<target>/<profile>/deps/<test>`).
+fn target_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    exe.parent()
+        .and_then(Path::parent)
+        .and_then(Path::parent)
+        .expect("target folder")
+        .to_path_buf()
+}
+
+/// The path of a release binary of the workspace, built on first use.
+pub fn bin(name: &str) -> PathBuf {
+    static BUILT: OnceLock<PathBuf> = OnceLock::new();
+    let dir = BUILT.get_or_init(|| {
+        let target = target_dir();
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned());
+        let status = Command::new(cargo)
+            .args(["build", "--release", "-p", "host-sim", "-p", "onboard"])
+            .env("CARGO_TARGET_DIR", &target)
+            .current_dir(ROOT)
+            .status()
+            .expect("cargo runs");
+        assert!(
+            status.success(),
+            "cargo build of host-sim and onboard failed"
+        );
+        target.join("release")
+    });
+    dir.join(name)
+}
+
+/// An isolated iceoryx2 prefix and root for one test; the root is removed on drop.
+pub struct Isolation {
+    /// The prefix.
+    pub prefix: String,
+    /// The root folder.
+    pub root: PathBuf,
+    /// An output folder.
+    pub out: PathBuf,
+}
+
+impl Isolation {
+    /// A fresh prefix, root and output folder for the test `tag`.
+    pub fn new(tag: &str) -> Self {
+        let pid = std::process::id();
+        let root = std::env::temp_dir().join(format!("searchplan-e2e-{tag}-{pid}"));
+        std::fs::create_dir_all(&root).unwrap();
+        Self {
+            prefix: format!("sp_e2e_{tag}_{pid}_"),
+            out: root.join("out"),
+            root,
+        }
+    }
+
+    /// The link configuration of this isolation.
+    pub fn link(&self) -> onboard::link::LinkConfig {
+        onboard::link::LinkConfig {
+            prefix: self.prefix.clone(),
+            root: Some(self.root.clone()),
+        }
+    }
+
+    /// Runs `host-sim fly MISSION ARGS` under this isolation; returns the output and the
+    /// parsed report.json (`Null` when none was written).
+    pub fn fly(&self, mission: &str, args: &[&str]) -> (Output, serde_json::Value) {
+        let run = self
+            .fly_command(mission, args)
+            .output()
+            .expect("host-sim runs");
+        let report = std::fs::read_to_string(self.out.join("report.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or(serde_json::Value::Null);
+        (run, report)
+    }
+
+    /// The `host-sim fly` command of [`Isolation::fly`].
+    pub fn fly_command(&self, mission: &str, args: &[&str]) -> Command {
+        let mut command = Command::new(bin("host-sim"));
+        command
+            .args(["fly", mission, "--prefix", &self.prefix])
+            .arg("--root")
+            .arg(&self.root)
+            .arg("--out")
+            .arg(&self.out)
+            .arg("--onboard")
+            .arg(bin("onboard"))
+            .args(args)
+            .current_dir(ROOT);
+        command
+    }
+
+    /// Starts `onboard ARGS` under this isolation.
+    pub fn onboard(&self, args: &[&str]) -> Child {
+        Command::new(bin("onboard"))
+            .args(["--prefix", &self.prefix])
+            .arg("--root")
+            .arg(&self.root)
+            .args(args)
+            .current_dir(ROOT)
+            .stdin(Stdio::null())
+            .spawn()
+            .expect("onboard starts")
+    }
+}
+
+impl Drop for Isolation {
+    fn drop(&mut self) {
+        std::fs::remove_dir_all(&self.root).ok();
+    }
+}
+
+/// Sends `signal` to `child` and waits for it.
+pub fn stop(child: &mut Child, signal: i32) {
+    // SAFETY: kill(2) on the pid of a child we have not reaped.
+    unsafe {
+        libc::kill(child.id() as libc::pid_t, signal);
+    }
+    let _ = child.wait();
+}
+
+/// Asserts the judge passed the flight and the paper's figures hold.
+pub fn assert_passed(run: &Output, report: &serde_json::Value) {
+    let verdict = &report["verdict"];
+    assert!(
+        run.status.success(),
+        "host-sim fly failed: {}\n{}\n{verdict}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+            .lines()
+            .rev()
+            .take(30)
+            .collect::<Vec<_>>()
+            .join("\n"),
+    );
+    assert_eq!(verdict["passed"], true, "{verdict}");
+    assert_eq!(verdict["all_faces_searched"], true, "{verdict}");
+    // Every face at its object's Q, as the judge read it from the mission.
+    for object in verdict["objects"].as_array().unwrap() {
+        let q = object["q"].as_f64().unwrap();
+        for face in object["faces"].as_array().unwrap() {
+            assert!(face["min_p_detect"].as_f64().unwrap() >= q, "{object}");
+        }
+    }
+    assert_eq!(verdict["collisions"], 0, "{verdict}");
+    assert!(verdict["goal_reached_step"].is_u64(), "{verdict}");
+}

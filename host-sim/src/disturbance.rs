@@ -1,0 +1,109 @@
+//! Disturbances of a simulated flight, deterministic given a seed: wind, state noise,
+//! setpoint latency and dropped messages.
+//!
+//! - **Wind** (`--wind X,Y,Z`): the air's velocity, m/s, constant. Drag acts on the velocity
+//!   relative to the air ([`crate::vehicle`]), so a still vehicle is pushed with the force
+//!   the drag of that relative speed gives; the controller does not know it and corrects it by
+//!   feedback.
+//! - **State noise** (`--noise-m S`): zero-mean Gaussian noise of standard deviation `S`
+//!   metres on each position component, and `S / 4` m/s on each velocity component, added to
+//!   the published state (what onboard sees). The flight controller's own loop uses the true
+//!   state (its estimator is not simulated); samples and the judge use the true state.
+//! - **Latency** (`--latency-ms L`): a setpoint is applied `L` ms of FC time after it was
+//!   received (the sum of both directions of the link).
+//! - **Drops** (`--drop-rate R`): each state and each setpoint is lost with probability `R`.
+//!
+//! The generator is SplitMix64 (no RNG crate needed): one stream per flight from `--seed`.
+
+use nalgebra::Vector3;
+
+/// SplitMix64: small, fast and good enough for simulation noise.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator from `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[0, 1)`.
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+
+    /// Standard normal (Box-Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.uniform(); // (0, 1]
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
+    /// Three independent normals times `sigma`.
+    pub fn normal3(&mut self, sigma: f64) -> Vector3<f64> {
+        Vector3::new(self.normal(), self.normal(), self.normal()) * sigma
+    }
+
+    /// True with probability `p`.
+    pub fn chance(&mut self, p: f64) -> bool {
+        p > 0.0 && self.uniform() < p
+    }
+}
+
+/// The disturbances of one flight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Disturbances {
+    /// Wind, m/s.
+    pub wind_mps: Vector3<f64>,
+    /// Standard deviation of the position noise, metres (velocity: a quarter, m/s).
+    pub noise_m: f64,
+    /// Latency of setpoints, seconds of FC time.
+    pub latency_s: f64,
+    /// Probability that a message is lost.
+    pub drop_rate: f64,
+    /// The seed of the generator.
+    pub seed: u64,
+}
+
+impl Default for Disturbances {
+    /// None at all.
+    fn default() -> Self {
+        Self {
+            wind_mps: Vector3::zeros(),
+            noise_m: 0.0,
+            latency_s: 0.0,
+            drop_rate: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_same_seed_gives_the_same_stream_and_normals_are_standard() {
+        let mut a = SplitMix64::new(42);
+        let mut b = SplitMix64::new(42);
+        assert_eq!(a.next_u64(), b.next_u64());
+        let n = 20_000;
+        let xs: Vec<f64> = (0..n).map(|_| a.normal()).collect();
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+        assert!(mean.abs() < 0.03, "{mean}");
+        assert!((var - 1.0).abs() < 0.05, "{var}");
+        let hits = (0..n).filter(|_| b.chance(0.25)).count() as f64 / n as f64;
+        assert!((hits - 0.25).abs() < 0.02);
+        assert!(!b.chance(0.0));
+    }
+}

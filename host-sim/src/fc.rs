@@ -1,0 +1,286 @@
+//! The flight controller's logic, without IPC: which setpoint is flown, the failsafe, one
+//! tick of control and integration, and the sample it records. [`crate::fly`] runs it
+//! against onboard over iceoryx2.
+//!
+//! - A setpoint is **valid** when its version is this build's, its mode code is known and
+//!   every number is finite. Invalid ones are counted and ignored (treated as missing).
+//! - Received setpoints are applied after the latency ([`crate::disturbance`]); the newest
+//!   released one is flown. A Track setpoint is extrapolated by its velocity from its
+//!   `time_s` to the tick's time (at most [`EXTRAPOLATE_MAX_S`]); Hold and Land hold their
+//!   position (landing itself is not simulated: the flight ends there).
+//! - **Failsafe**: with no valid setpoint released for [`FAILSAFE_AFTER_S`] of FC time, the
+//!   FC holds the position it is at (brake and hover) and sets `FAILSAFE_HOLD` until a valid
+//!   setpoint arrives. Before the first setpoint the vehicle hovers where it is.
+//! - A setpoint's camera trigger takes a picture along its `camera_axis` at the vehicle's
+//!   true position at the tick the setpoint is first flown.
+
+use std::collections::VecDeque;
+
+use nalgebra::Vector3;
+use onboard::contract::{check_version, Setpoint, SetpointMode, StateFlags};
+use planner_core::dynamics::{Dynamics, State};
+
+use crate::controller::{Controller, Target};
+use crate::trajectory::{CameraShot, Sample};
+use crate::vehicle::Vehicle;
+
+/// Time without a valid setpoint after which the FC holds on its own, seconds of FC time.
+pub const FAILSAFE_AFTER_S: f64 = 0.5;
+/// Longest extrapolation of a Track setpoint along its velocity, seconds.
+pub const EXTRAPOLATE_MAX_S: f64 = 0.5;
+
+/// Why a setpoint was not flown.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Refused {
+    /// Another contract version.
+    Version,
+    /// Unknown mode code.
+    Mode,
+    /// NaN or infinite values.
+    NotFinite,
+}
+
+/// The flight controller: the vehicle, its controller and the setpoint in force.
+#[derive(Debug, Clone)]
+pub struct FlightController {
+    /// The vehicle (true state).
+    pub vehicle: Vehicle,
+    /// The tracking controller.
+    pub controller: Controller,
+    latency_s: f64,
+    pending: VecDeque<(f64, Setpoint)>,
+    active: Option<Setpoint>,
+    shot_taken_for: Option<u64>,
+    last_valid_s: f64,
+    failsafe_at: Option<Vector3<f64>>,
+}
+
+impl FlightController {
+    /// A flight controller of a vehicle with `dynamics` at `start`, in `wind_mps`, applying
+    /// setpoints `latency_s` after receipt.
+    pub fn new(dynamics: Dynamics, start: State, wind_mps: Vector3<f64>, latency_s: f64) -> Self {
+        let vehicle = Vehicle::new(dynamics, start, wind_mps);
+        Self {
+            controller: Controller::new(vehicle.model),
+            vehicle,
+            latency_s,
+            pending: VecDeque::new(),
+            active: None,
+            shot_taken_for: None,
+            last_valid_s: 0.0,
+            failsafe_at: None,
+        }
+    }
+
+    /// Takes a setpoint received at FC time `now_s`; it is flown from `now_s + latency`.
+    pub fn receive(&mut self, setpoint: Setpoint, now_s: f64) -> Result<(), Refused> {
+        check_version(setpoint.version).map_err(|_| Refused::Version)?;
+        setpoint.mode().map_err(|_| Refused::Mode)?;
+        let finite = [
+            setpoint.position_m,
+            setpoint.velocity_mps,
+            setpoint.force_n,
+            setpoint.camera_axis,
+        ]
+        .iter()
+        .flatten()
+        .chain([setpoint.time_s, setpoint.heading_rad].iter())
+        .all(|v| v.is_finite());
+        if !finite {
+            return Err(Refused::NotFinite);
+        }
+        self.pending.push_back((now_s + self.latency_s, setpoint));
+        Ok(())
+    }
+
+    /// True while the failsafe holds.
+    pub fn in_failsafe(&self) -> bool {
+        self.failsafe_at.is_some()
+    }
+
+    /// Where the failsafe holds, if it does.
+    pub fn failsafe_position(&self) -> Option<Vector3<f64>> {
+        self.failsafe_at
+    }
+
+    /// The flags of a state published now.
+    pub fn flags(&self, lock_step: bool) -> StateFlags {
+        let mut bits = 0;
+        if self.in_failsafe() {
+            bits |= StateFlags::FAILSAFE_HOLD;
+        }
+        if lock_step {
+            bits |= StateFlags::LOCK_STEP;
+        }
+        StateFlags(bits)
+    }
+
+    /// The setpoint in force, if any.
+    pub fn active(&self) -> Option<&Setpoint> {
+        self.active.as_ref()
+    }
+
+    /// One tick at FC time `t_s`: releases due setpoints, decides the failsafe, computes the
+    /// force, records the sample (the state at `t_s`) and moves the vehicle on by `h_s`.
+    pub fn tick(&mut self, t_s: f64, h_s: f64) -> Sample {
+        while let Some(&(release, sp)) = self.pending.front() {
+            if release > t_s + 1e-12 {
+                break;
+            }
+            self.pending.pop_front();
+            self.active = Some(sp);
+            self.last_valid_s = release;
+            self.failsafe_at = None;
+        }
+        let x = self.vehicle.state;
+        if self.failsafe_at.is_none() && t_s - self.last_valid_s >= FAILSAFE_AFTER_S - 1e-9 {
+            self.failsafe_at = Some(x.position_m);
+        }
+        let model = &self.controller.model;
+        let (target, heading, camera) = match (self.failsafe_at, self.active) {
+            (Some(hold), _) => (Target::hold(model, hold), self.vehicle.heading_rad, None),
+            (None, None) => (
+                Target::hold(model, x.position_m),
+                self.vehicle.heading_rad,
+                None,
+            ),
+            (None, Some(sp)) => {
+                let target = match sp.mode() {
+                    Ok(SetpointMode::Track) => {
+                        let ahead = (t_s - sp.time_s).clamp(0.0, EXTRAPOLATE_MAX_S);
+                        let v = Vector3::from(sp.velocity_mps);
+                        Target {
+                            position_m: Vector3::from(sp.position_m) + v * ahead,
+                            velocity_mps: v,
+                            force_n: Vector3::from(sp.force_n),
+                        }
+                    }
+                    _ => Target::hold(model, Vector3::from(sp.position_m)),
+                };
+                let camera = (sp.camera_trigger == 1 && self.shot_taken_for != Some(sp.sequence))
+                    .then(|| {
+                        self.shot_taken_for = Some(sp.sequence);
+                        CameraShot {
+                            optical_axis: sp.camera_axis,
+                        }
+                    });
+                (target, sp.heading_rad, camera)
+            }
+        };
+        let u = self.controller.force(&target, &x, h_s);
+        let sample = Sample {
+            time_s: t_s,
+            position_m: x.position_m.into(),
+            velocity_mps: x.velocity_mps.into(),
+            input_n: u.into(),
+            heading_rad: self.vehicle.heading_rad,
+            camera,
+        };
+        self.vehicle.advance(&u, heading, h_s);
+        sample
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use onboard::contract::CONTRACT_VERSION;
+
+    fn track(sequence: u64, t: f64, p: [f64; 3], v: [f64; 3], u: [f64; 3]) -> Setpoint {
+        Setpoint {
+            version: CONTRACT_VERSION,
+            mode: SetpointMode::Track.into(),
+            camera_trigger: 0,
+            sequence,
+            state_sequence: sequence,
+            time_s: t,
+            position_m: p,
+            velocity_mps: v,
+            force_n: u,
+            heading_rad: 0.0,
+            camera_axis: [0.0, 1.0, 0.0],
+        }
+    }
+
+    #[test]
+    fn setpoints_that_stop_bring_a_hold_within_the_failsafe_time_and_braking() {
+        let d = Dynamics::paper_evaluation();
+        let start = State {
+            position_m: Vector3::new(100.0, 100.0, 30.0),
+            velocity_mps: Vector3::new(10.0, 0.0, 0.0),
+        };
+        let mut fc = FlightController::new(d, start, Vector3::zeros(), 0.0);
+        let h = 0.02;
+        let hover = d.hover_input_n();
+        // Setpoints along the flight at 10 m/s (drag compensated) for 2 s, then silence.
+        let mut last_sp_tick = 0;
+        let mut engaged_at = None;
+        let mut hold_pos = None;
+        for k in 0..(30 * 50) {
+            let t = k as f64 / 50.0;
+            if t < 2.0 {
+                let p = [100.0 + 10.0 * t, 100.0, 30.0];
+                let net = 10.0 * d.mass_kg * d.drag / d.dt_s;
+                fc.receive(track(k, t, p, [10.0, 0.0, 0.0], [net, 0.0, hover.z]), t)
+                    .unwrap();
+                last_sp_tick = k;
+            }
+            let sample = fc.tick(t, h);
+            if fc.in_failsafe() && engaged_at.is_none() {
+                engaged_at = Some(t);
+                hold_pos = fc.failsafe_position();
+                assert!(fc.flags(true).has(StateFlags::FAILSAFE_HOLD));
+            }
+            if let Some(t0) = engaged_at {
+                // Never further from the hold point than the braking distance allows.
+                let off = (Vector3::from(sample.position_m) - hold_pos.unwrap()).norm();
+                assert!(off < 6.0, "{off} m at {t}");
+                if t > t0 + 10.0 {
+                    assert!(off < 0.2, "{off} m at {t}");
+                }
+            }
+        }
+        let t_last = last_sp_tick as f64 / 50.0;
+        let t0 = engaged_at.expect("failsafe engaged");
+        assert!(
+            t0 - t_last <= FAILSAFE_AFTER_S + 1e-9,
+            "{t0} after {t_last}"
+        );
+        assert!(t0 - t_last >= FAILSAFE_AFTER_S - 0.02 - 1e-9);
+        assert!(fc.vehicle.state.velocity_mps.norm() < 0.05);
+        // A setpoint again ends the hold.
+        fc.receive(track(9999, 30.0, [0.0; 3], [0.0; 3], hover.into()), 30.0)
+            .unwrap();
+        fc.tick(30.0, h);
+        assert!(!fc.in_failsafe());
+    }
+
+    #[test]
+    fn bad_setpoints_are_refused_and_the_camera_fires_once_per_setpoint() {
+        let d = Dynamics::paper_evaluation();
+        let mut fc = FlightController::new(
+            d,
+            State::at_rest(Vector3::new(1.0, 2.0, 3.0)),
+            Vector3::zeros(),
+            0.1,
+        );
+        let mut bad = track(1, 0.0, [f64::NAN, 0.0, 0.0], [0.0; 3], [0.0; 3]);
+        assert_eq!(fc.receive(bad, 0.0), Err(Refused::NotFinite));
+        bad.position_m = [0.0; 3];
+        bad.mode = 9;
+        assert_eq!(fc.receive(bad, 0.0), Err(Refused::Mode));
+        bad.mode = 0;
+        bad.version = CONTRACT_VERSION + 1;
+        assert_eq!(fc.receive(bad, 0.0), Err(Refused::Version));
+        let mut shot = track(2, 0.0, [1.0, 2.0, 3.0], [0.0; 3], d.hover_input_n().into());
+        shot.camera_trigger = 1;
+        fc.receive(shot, 0.0).unwrap();
+        // Latency 0.1 s: not flown before then.
+        assert!(fc.tick(0.0, 0.02).camera.is_none());
+        assert!(fc.active().is_none());
+        let shots = (1..20)
+            .filter(|&k| fc.tick(k as f64 * 0.02, 0.02).camera.is_some())
+            .count();
+        assert_eq!(shots, 1);
+    }
+}

@@ -1,0 +1,250 @@
+//! `host-sim plan --reference`: the flight of a solution of the paper's Program P2 (the
+//! reference planner, [`planner_core::reference`]).
+//!
+//! The plan is the yardstick's: P2 at the smallest horizon `T'` at which the goal can be
+//! reached at step `T'` ([`min_mission_time`]). Its states at the step instants are the
+//! samples (the plan obeys eq `agent_dynamics` exactly, so flying its inputs on the nominal
+//! model gives the same states); the camera fires at the steps where the plan visits a cube
+//! (`ztilde = 1`), looking at the cube's face. The flight ends at `T'`, in the goal; P2 does
+//! not ask the vehicle to be at rest there. The samples are judged like any flight.
+
+use std::path::Path;
+
+use planner_core::mission::Mission;
+use planner_core::reference::{
+    min_mission_time_with, HorizonAttempt, MinTime, MinTimeSettings, P2Config, P2Size, P2Solution,
+    ReferenceError, P2,
+};
+use planner_core::zones::ZoneIndex;
+use serde::Serialize;
+
+use crate::judge::{judge, Verdict};
+use crate::trajectory::{CameraShot, Sample, Trajectory};
+
+/// The samples of a P2 solution: one per step `t = 0..=T`, with the input `u_t` held from it
+/// (hover at `T`) and a camera shot at every step that visits a cube.
+pub fn trajectory_of(mission: &Mission, solution: &P2Solution) -> Trajectory {
+    let d = mission.dynamics;
+    let mut heading = 0.0;
+    let samples = solution
+        .states
+        .iter()
+        .enumerate()
+        .map(|(t, x)| {
+            let visit = solution.visits.iter().find(|v| v.step == t);
+            let shot = visit.map(|v| CameraShot::facing(v.face));
+            // The camera turns toward the face of the next visit (and is at it on a shot).
+            let next = solution.visits.iter().find(|v| v.step >= t).map(|v| v.face);
+            if let Some(yaw) = next.and_then(|f| CameraShot::facing(f).yaw_rad()) {
+                heading = yaw;
+            }
+            let u = solution
+                .inputs_n
+                .get(t)
+                .copied()
+                .unwrap_or_else(|| d.hover_input_n());
+            Sample {
+                time_s: t as f64 * d.dt_s,
+                position_m: x.position_m.into(),
+                velocity_mps: x.velocity_mps.into(),
+                input_n: u.into(),
+                heading_rad: heading,
+                camera: shot,
+            }
+        })
+        .collect();
+    Trajectory::new(samples)
+}
+
+/// The sizes and search figures of the reference in `report.json`.
+#[derive(Debug, Serialize)]
+pub struct ReferenceSummary {
+    /// The reference mission time `T'`, steps (`None` if no horizon up to `T` was found
+    /// feasible).
+    pub mission_steps: Option<usize>,
+    /// Whether every shorter horizon was proven infeasible.
+    pub proven_minimal: bool,
+    /// The mission's horizon `T`, steps.
+    pub horizon_steps: usize,
+    /// Every horizon tried.
+    pub attempts: Vec<HorizonAttempt>,
+    /// P2's objective `w1 PEP + w2 IFP` of the plan flown.
+    pub objective: Option<f64>,
+    /// Its PEP and IFP.
+    pub path_error: Option<f64>,
+    /// See `path_error`.
+    pub input_fluctuation: Option<f64>,
+    /// The lowest bound the last search proved on the optimum at `T'`, and its nodes.
+    pub best_bound: Option<f64>,
+    /// See `best_bound`.
+    pub nodes: Option<u64>,
+    /// Sizes of the mission's own P2 (every zone, horizon `T`, goal window `[tau, T]`), as
+    /// written to `p2.lp`.
+    pub p2_size: SizeJson,
+    /// Sizes of the P2 solved at `T'` (eligible zones).
+    pub solved_size: Option<SizeJson>,
+}
+
+/// [`P2Size`] for JSON.
+#[derive(Debug, Serialize)]
+pub struct SizeJson {
+    /// Variables.
+    pub vars: usize,
+    /// Binaries.
+    pub binaries: usize,
+    /// Equality rows.
+    pub eq_rows: usize,
+    /// Inequality rows.
+    pub le_rows: usize,
+    /// Binaries left free by the presolve.
+    pub free_binaries: usize,
+}
+
+impl From<P2Size> for SizeJson {
+    fn from(s: P2Size) -> Self {
+        Self {
+            vars: s.vars,
+            binaries: s.binaries,
+            eq_rows: s.eq_rows,
+            le_rows: s.le_rows,
+            free_binaries: s.free_binaries,
+        }
+    }
+}
+
+/// `report.json` of `host-sim plan --reference`.
+#[derive(Debug, Serialize)]
+pub struct ReferenceReport {
+    /// The mission's name.
+    pub mission: String,
+    /// The judge's verdict on the reference flight (absent if no plan was found).
+    pub verdict: Option<Verdict>,
+    /// The reference planner's figures.
+    pub reference: ReferenceSummary,
+}
+
+impl ReferenceReport {
+    /// A few lines for the terminal.
+    pub fn summary(&self) -> String {
+        let r = &self.reference;
+        let mut s = format!(
+            "{}: reference P2 (T = {} with every zone: {} variables, {} binaries, {} rows)\n",
+            self.mission,
+            r.horizon_steps,
+            r.p2_size.vars,
+            r.p2_size.binaries,
+            r.p2_size.eq_rows + r.p2_size.le_rows
+        );
+        match r.mission_steps {
+            Some(t) => {
+                s += &format!(
+                    "  reference mission time {t} steps ({}), objective {:.3}\n",
+                    if r.proven_minimal {
+                        "minimal: every shorter horizon infeasible"
+                    } else {
+                        "not proven minimal"
+                    },
+                    r.objective.unwrap_or(f64::NAN)
+                )
+            }
+            None => s += "  no feasible horizon found\n",
+        }
+        if let Some(v) = &self.verdict {
+            s += &format!(
+                "  judge: passed {}, faces searched {}, collisions {}, goal held from step {:?}\n",
+                v.passed, v.all_faces_searched, v.collisions, v.goal.held_from_step
+            );
+        }
+        s
+    }
+}
+
+/// The reference planner's result for `mission`: the search, the flight and its verdict.
+pub struct ReferenceFlight {
+    /// The yardstick's search.
+    pub min_time: MinTime,
+    /// The flight of its plan.
+    pub trajectory: Option<Trajectory>,
+    /// The mission's own P2 (for `p2.lp`).
+    pub p2: P2,
+}
+
+/// Builds the mission's P2, searches the reference mission time and flies its plan.
+pub fn fly_reference(
+    mission: &Mission,
+    settings: &MinTimeSettings,
+) -> Result<ReferenceFlight, ReferenceError> {
+    let p2 = P2::new(mission, P2Config::of_mission(mission))?;
+    let min_time = min_mission_time_with(mission, settings, |a| {
+        eprintln!(
+            "  reference: T' = {:>3}: {:?} ({} nodes, {} free binaries, {:.1} s)",
+            a.steps, a.status, a.nodes, a.free_binaries, a.seconds
+        );
+    })?;
+    let trajectory = min_time
+        .solution
+        .as_ref()
+        .map(|s| trajectory_of(mission, s));
+    Ok(ReferenceFlight {
+        min_time,
+        trajectory,
+        p2,
+    })
+}
+
+/// `host-sim plan --reference`: writes `p2.lp`, `report.json`, `trajectory.csv` and the plots
+/// into `out`.
+pub fn run(
+    mission: &Mission,
+    settings: &MinTimeSettings,
+    out: &Path,
+) -> Result<ReferenceReport, Box<dyn std::error::Error>> {
+    std::fs::create_dir_all(out)?;
+    let flight = fly_reference(mission, settings)?;
+    std::fs::write(out.join("p2.lp"), flight.p2.lp().to_string())?;
+    let mt = &flight.min_time;
+    let verdict = flight.trajectory.as_ref().map(|t| judge(mission, t));
+    let solution = mt.solution.as_ref();
+    let report = ReferenceReport {
+        mission: mission.name().to_string(),
+        verdict,
+        reference: ReferenceSummary {
+            mission_steps: mt.steps,
+            proven_minimal: mt.proven,
+            horizon_steps: usize::from(mission.horizon_steps),
+            attempts: mt.attempts.clone(),
+            objective: solution.map(|s| s.objective),
+            path_error: solution.map(|s| s.path_error),
+            input_fluctuation: solution.map(|s| s.input_fluctuation),
+            best_bound: mt
+                .outcome
+                .as_ref()
+                .zip(mt.problem.as_ref())
+                .map(|(o, p)| o.best_bound + p.objective_offset()),
+            nodes: mt.outcome.as_ref().map(|o| o.nodes),
+            p2_size: flight.p2.size().into(),
+            solved_size: mt.problem.as_ref().map(|p| p.size().into()),
+        },
+    };
+    std::fs::write(
+        out.join("report.json"),
+        serde_json::to_string_pretty(&report)?,
+    )?;
+    if let Some(trajectory) = &flight.trajectory {
+        trajectory.write_csv(std::io::BufWriter::new(std::fs::File::create(
+            out.join("trajectory.csv"),
+        )?))?;
+        let zones: Vec<ZoneIndex> = mission
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(o, _)| {
+                solution
+                    .and_then(|s| s.zones.iter().find(|(obj, _)| *obj == o))
+                    .map_or(ZoneIndex(0), |(_, z)| *z)
+            })
+            .collect();
+        crate::plots::write_plots(out, mission, &zones, trajectory)?;
+    }
+    Ok(report)
+}

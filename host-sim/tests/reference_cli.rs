@@ -1,0 +1,118 @@
+//! `host-sim plan --reference` on the paper's one-face mission, and the rolling horizon
+//! measured against it: its mission time (the step from which the judge sees the vehicle
+//! hold the goal) must be within 15% of the reference P2 optimum's (the smallest horizon at
+//! which our branch-and-bound finds P2 feasible with the goal reached at its last step).
+//!
+//! The second test is ignored because it fails today (rolling horizon 46-52 steps against a
+//! reference of at most 29: issue 4 stays open on it); `cargo test -- --ignored` runs it.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use host_sim::judge::judge;
+use host_sim::nominal::{fly, FlightSettings};
+use host_sim::trajectory::Trajectory;
+use planner_core::mission::Mission;
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+fn mission(name: &str) -> Mission {
+    Mission::load(format!("{ROOT}/missions/{name}.toml")).unwrap()
+}
+
+/// Runs `host-sim plan --reference MISSION --out <tmp>/NAME`; the folder, stdout and report.
+fn plan_reference(mission: &str, name: &str) -> (PathBuf, String, serde_json::Value) {
+    let out = std::env::temp_dir().join(format!("{name}-{}", std::process::id()));
+    let run = Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .args(["plan", "--reference", mission, "--out"])
+        .arg(&out)
+        .current_dir(ROOT)
+        .output()
+        .expect("host-sim runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let report = std::fs::read_to_string(out.join("report.json")).unwrap();
+    let stdout = String::from_utf8(run.stdout).unwrap();
+    (out, stdout, serde_json::from_str(&report).unwrap())
+}
+
+/// The reference flight of paper-face-front, checked as any flight is; returns its mission
+/// time in steps and whether the search proved it minimal.
+fn reference_face_front() -> (f64, bool) {
+    let (out, stdout, report) =
+        plan_reference("missions/paper-face-front.toml", "host-sim-reference");
+    eprintln!("{stdout}");
+    let reference = &report["reference"];
+    eprintln!(
+        "reference attempts: {}",
+        serde_json::to_string(&reference["attempts"]).unwrap()
+    );
+    let lp = std::fs::read_to_string(out.join("p2.lp")).unwrap();
+    assert!(lp.starts_with("\\ written by planner-core") && lp.contains("zs0_2"));
+    assert_eq!(
+        reference["p2_size"]["binaries"].as_u64().unwrap() as usize,
+        lp.split("Binaries\n")
+            .nth(1)
+            .unwrap()
+            .split_whitespace()
+            .filter(|w| *w != "End")
+            .count()
+    );
+    let steps = reference["mission_steps"]
+        .as_u64()
+        .expect("a reference mission time") as f64;
+
+    // The reference flight is judged like any flight: searched, no collision, in the goal.
+    let m = mission("paper-face-front");
+    let csv = std::fs::File::open(out.join("trajectory.csv")).unwrap();
+    let flown = Trajectory::read_csv(csv).unwrap();
+    let verdict = judge(&m, &flown);
+    assert!(verdict.all_faces_searched, "{verdict:?}");
+    assert_eq!(verdict.collisions, 0, "{verdict:?}");
+    assert_eq!(
+        verdict.goal.held_from_step,
+        Some(steps as u32),
+        "{:?}",
+        verdict.goal
+    );
+    for figure in ["scene-top.svg", "position.svg"] {
+        assert!(out.join(figure).is_file(), "{figure}");
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+    (steps, reference["proven_minimal"] == true)
+}
+
+#[test]
+fn the_reference_p2_flight_of_one_face_is_written_and_passes_the_judge() {
+    let (steps, _) = reference_face_front();
+    // P2 is feasible within the paper's horizon.
+    assert!(steps <= f64::from(mission("paper-face-front").horizon_steps));
+}
+
+#[test]
+#[ignore = "fails today: the rolling horizon takes 1.6-1.8 x the reference (issue 4)"]
+fn rolling_horizon_mission_time_is_within_15_percent_of_the_reference_p2() {
+    let (steps, proven_minimal) = reference_face_front();
+    let m = mission("paper-face-front");
+    // The rolling horizon as `host-sim plan` flies it.
+    let settings = FlightSettings::for_mission(&m);
+    let flight = fly(&m, &settings, |_, _, _| {}).unwrap();
+    let rh = judge(&m, &flight.trajectory);
+    let rh_steps = rh
+        .goal
+        .held_from_step
+        .expect("the rolling horizon ends in the goal") as f64;
+    eprintln!(
+        "paper-face-front: rolling horizon {rh_steps} steps, reference P2 {steps} steps \
+         (proven minimal: {proven_minimal}), ratio {:.3}",
+        rh_steps / steps
+    );
+    assert!(rh.all_faces_searched && rh.collisions == 0, "{rh:?}");
+    assert!(
+        rh_steps <= 1.15 * steps,
+        "rolling horizon {rh_steps} steps > 1.15 x reference {steps} steps"
+    );
+}

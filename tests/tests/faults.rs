@@ -1,0 +1,174 @@
+//! Faults across the processes: a planner killed and restarted, a silent flight controller,
+//! malformed uploads, and a loaded machine.
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use onboard::contract::{UploadFrame, UploadReply};
+use onboard::link::{open_services, upload_publisher};
+use planner_core::mission::Mission;
+use searchplan_tests::{assert_passed, stop, Isolation, ROOT};
+
+const SIDE: &str = "missions/paper-face-side.toml";
+
+#[test]
+fn a_planner_killed_mid_flight_leaves_the_vehicle_holding_and_a_restarted_one_finishes() {
+    let iso = Isolation::new("kill");
+    let (run, report) = iso.fly(
+        SIDE,
+        &["--kill-onboard-at", "4", "--restart-onboard-after", "3"],
+    );
+    let failsafe = &report["link"]["failsafe"];
+    assert!(failsafe["engaged"].as_u64().unwrap() >= 1, "{failsafe}");
+    // Held within the failsafe time (0.5 s) of the kill, one tick of slack.
+    let first = failsafe["first_engaged_s"].as_f64().unwrap();
+    assert!((4.0..=4.0 + 0.5 + 0.021).contains(&first), "{failsafe}");
+    // Braking from flight speed, then holding: the vehicle stays near the hold point.
+    assert!(
+        failsafe["max_excursion_m"].as_f64().unwrap() < 8.0,
+        "{failsafe}"
+    );
+    assert_passed(&run, &report);
+}
+
+#[test]
+fn a_planner_killed_for_good_ends_the_flight_in_a_hold() {
+    let iso = Isolation::new("dead");
+    let (run, report) = iso.fly(SIDE, &["--kill-onboard-at", "3"]);
+    assert!(!run.status.success());
+    let link = &report["link"];
+    assert_eq!(link["end"], "onboard_died", "{link}");
+    assert!(
+        link["failsafe"]["max_excursion_m"].as_f64().unwrap() < 8.0,
+        "{link}"
+    );
+}
+
+#[test]
+fn a_silent_flight_controller_gets_a_stale_state_hold_and_the_flight_resumes() {
+    let iso = Isolation::new("pause");
+    let (run, report) = iso.fly(SIDE, &["--pause-at", "5", "--pause-for", "1.5"]);
+    let link = &report["link"];
+    let reasons = link["hold_reasons_seen"].as_array().unwrap();
+    assert!(reasons.iter().any(|r| r == "StaleState"), "{link}");
+    // After the pause the planner searched again.
+    let modes = link["modes_seen"].as_array().unwrap();
+    assert!(modes.iter().any(|m| m == "SafeHold"), "{link}");
+    assert_passed(&run, &report);
+}
+
+fn reply_to(
+    publisher: &iceoryx2::port::publisher::Publisher<iceoryx2::prelude::ipc::Service, [u8], ()>,
+    notifier: &iceoryx2::port::notifier::Notifier<iceoryx2::prelude::ipc::Service>,
+    replies: &iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        UploadReply,
+        (),
+    >,
+    id: u64,
+    bytes: &[u8],
+) -> UploadReply {
+    let frame = UploadFrame { id, mission: bytes };
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < deadline {
+        let mut loan = publisher
+            .loan_slice_uninit(frame.len())
+            .unwrap()
+            .write_from_fn(|_| 0);
+        frame.write(loan.payload_mut());
+        loan.send().unwrap();
+        notifier.notify().unwrap();
+        let resend = Instant::now() + Duration::from_millis(300);
+        while Instant::now() < resend {
+            while let Some(sample) = replies.receive().unwrap() {
+                if sample.payload().upload_id == id {
+                    return *sample.payload();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    panic!("no reply to upload {id}");
+}
+
+#[test]
+fn malformed_uploads_are_rejected_by_name_and_the_running_mission_flies_on() {
+    let iso = Isolation::new("upload");
+    // onboard waits for an upload; host-sim connects and uploads the mission.
+    let mut onboard = iso.onboard(&[]);
+    let fly = iso
+        .fly_command(SIDE, &["--connect"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+
+    let node = iso.link().node("ground").unwrap();
+    let services = open_services(&node).unwrap();
+    let publisher = upload_publisher(&services).unwrap();
+    let notifier = services.upload.event.notifier_builder().create().unwrap();
+    let replies = services.reply.data.subscriber_builder().create().unwrap();
+    std::thread::sleep(Duration::from_secs(3)); // the flight is under way
+
+    let garbage = [0xFFu8; 37];
+    let reject = reply_to(&publisher, &notifier, &replies, 9001, &garbage);
+    assert_eq!(reject.accepted, 0);
+    assert!(
+        reject.text().contains("not a mission upload"),
+        "{}",
+        reject.text()
+    );
+
+    let mission = Mission::load(format!("{ROOT}/{SIDE}")).unwrap();
+    let mut spec = mission.spec().clone();
+    spec.vehicle.dt_s = -1.0;
+    let bytes = postcard::to_allocvec(&spec).unwrap();
+    let reject = reply_to(&publisher, &notifier, &replies, 9002, &bytes);
+    assert_eq!(reject.accepted, 0);
+    assert!(
+        reject.text().contains("mission refused"),
+        "{}",
+        reject.text()
+    );
+    assert!(
+        reject.text().contains("dt_s"),
+        "names the field: {}",
+        reject.text()
+    );
+
+    let out = fly.wait_with_output().unwrap();
+    stop(&mut onboard, libc::SIGTERM);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(iso.out.join("report.json")).unwrap())
+            .unwrap();
+    assert_passed(&out, &report);
+}
+
+#[test]
+fn on_a_loaded_machine_the_setpoints_keep_coming_and_the_budget_holds() {
+    let iso = Isolation::new("load");
+    // Two busy loops on both cores, for the length of the flight.
+    let mut loads: Vec<_> = (0..2)
+        .map(|_| {
+            Command::new("taskset")
+                .args(["-c", "0,1", "sh", "-c", "while :; do :; done"])
+                .spawn()
+                .expect("taskset runs")
+        })
+        .collect();
+    let (run, report) = iso.fly(SIDE, &["--speed", "1"]);
+    for load in &mut loads {
+        stop(load, libc::SIGKILL);
+    }
+    let link = &report["link"];
+    assert_eq!(link["lock_step"], false);
+    assert!(
+        link["setpoint_gap_ms"]["max"].as_f64().unwrap() < 500.0,
+        "{link}"
+    );
+    assert_eq!(
+        report["planning"]["deadline_misses"], 0,
+        "{}",
+        report["planning"]
+    );
+    assert_passed(&run, &report);
+}
