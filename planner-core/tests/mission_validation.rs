@@ -3,7 +3,7 @@
 use planner_core::mission::{LoadError, Mission};
 
 const PAPER: &str = include_str!("../../missions/paper-q09.toml");
-const OBSTACLE: &str = include_str!("../../missions/paper-obstacle-over.toml");
+const OBSTACLE: &str = include_str!("../../missions/paper-obstacle-around.toml");
 
 /// `base` with `from` replaced by `to`; the edit must change the file.
 fn edit(base: &str, from: &str, to: &str) -> String {
@@ -32,7 +32,11 @@ fn assert_refused(text: &str, expected: &[&str]) {
 fn the_paper_missions_are_accepted() {
     for (name, text) in [
         ("paper-q09", PAPER),
-        ("paper-obstacle-over", OBSTACLE),
+        ("paper-obstacle-around", OBSTACLE),
+        (
+            "paper-obstacle-over",
+            include_str!("../../missions/paper-obstacle-over.toml"),
+        ),
         ("paper-q07", include_str!("../../missions/paper-q07.toml")),
         (
             "paper-weights-time",
@@ -53,10 +57,6 @@ fn the_paper_missions_are_accepted() {
         (
             "paper-face-side",
             include_str!("../../missions/paper-face-side.toml"),
-        ),
-        (
-            "paper-obstacle-around",
-            include_str!("../../missions/paper-obstacle-around.toml"),
         ),
         (
             "paper-two-objects",
