@@ -40,6 +40,13 @@ pub struct Cli {
     /// Branch-and-bound nodes per window at most.
     #[arg(long, value_name = "M")]
     pub max_nodes: Option<u64>,
+    /// How far inside each target region a window plans its visit, metres (room for the
+    /// flight controller's tracking error).
+    #[arg(long, value_name = "M")]
+    pub visit_margin_m: Option<f64>,
+    /// The cost of each step a window target's visit waits.
+    #[arg(long, value_name = "C")]
+    pub visit_step_cost: Option<f64>,
 }
 
 /// How onboard runs.
@@ -123,6 +130,18 @@ impl TryFrom<Cli> for Settings {
         if let Some(m) = cli.max_nodes {
             check(m > 0, || "--max-nodes: must be positive".to_owned())?;
             horizon.max_nodes = m;
+        }
+        if let Some(m) = cli.visit_margin_m {
+            check(m.is_finite() && m >= 0.0, || {
+                format!("--visit-margin-m {m}: must be finite and not negative")
+            })?;
+            horizon.visit_margin_m = m;
+        }
+        if let Some(c) = cli.visit_step_cost {
+            check(c.is_finite() && c >= 0.0, || {
+                format!("--visit-step-cost {c}: must be finite and not negative")
+            })?;
+            horizon.visit_step_cost = c;
         }
         Ok(Self {
             mission: cli.mission,

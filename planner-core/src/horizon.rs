@@ -161,10 +161,13 @@ pub struct HorizonSettings {
     /// to the goal by G_3 within `T`; a short window has no such pull, so with `w1 = 0` it
     /// would hover. This floor is the cost-to-go of distance still to fly.
     pub min_path_weight: f64,
-    /// How far inside each target region (and the goal) the window plans its visit, metres.
-    /// An optimal plan touches a region's boundary; a vehicle that tracks it from outside
-    /// would approach that boundary without ever crossing it, and hover there. Visits are
-    /// still marked on the full region ([`Horizon::observe`]).
+    /// How far inside each target region (and the goal) the window plans its visit, metres
+    /// (never past a region's mid-plane, [`Cuboid::shrunk`]). An optimal plan touches a
+    /// region's boundary; a vehicle that tracks it from outside approaches that boundary
+    /// without crossing it, and hovers there. This is the room left for the flight
+    /// controller's tracking error: in host-sim, 0.25 m left paper-q09 oscillating a metre
+    /// beside a cell (1 of 36 in 360 s), 1 m flies it. Visits are still marked on the full
+    /// region ([`Horizon::observe`]).
     pub visit_margin_m: f64,
     /// The cost of each step a window target's visit waits (in units of the objective):
     /// the time part of the cost-to-go. The window otherwise only knows the path error
@@ -187,7 +190,7 @@ impl Default for HorizonSettings {
             max_nodes: 20_000,
             skip_cost: 1e5,
             min_path_weight: 0.05,
-            visit_margin_m: 0.25,
+            visit_margin_m: 1.0,
             visit_step_cost: 300.0,
         }
     }
