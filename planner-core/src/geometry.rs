@@ -117,6 +117,34 @@ pub struct HalfSpace {
 }
 
 impl HalfSpace {
+    /// `alpha' p` at its largest over box `b`.
+    pub fn max_over(&self, b: &Cuboid) -> f64 {
+        (0..3)
+            .map(|i| {
+                self.normal[i]
+                    * if self.normal[i] > 0.0 {
+                        b.max[i]
+                    } else {
+                        b.min[i]
+                    }
+            })
+            .sum()
+    }
+
+    /// `alpha' p` at its smallest over box `b`.
+    pub fn min_over(&self, b: &Cuboid) -> f64 {
+        (0..3)
+            .map(|i| {
+                self.normal[i]
+                    * if self.normal[i] > 0.0 {
+                        b.min[i]
+                    } else {
+                        b.max[i]
+                    }
+            })
+            .sum()
+    }
+
     /// Signed distance of `p` past the plane: negative inside the half-space.
     pub fn excess(&self, p: &Point) -> f64 {
         self.normal.dot(p) - self.offset

@@ -85,7 +85,7 @@ use nalgebra::Vector3;
 use crate::bnb::{BnbError, BnbSettings, BranchAndBound, Clock, Limits, Outcome, Status};
 use crate::bnb::{StdClock, Structure};
 use crate::dynamics::{Dynamics, State};
-use crate::geometry::{Cuboid, FaceDir, HalfSpace, Point};
+use crate::geometry::{Cuboid, FaceDir, Point};
 use crate::horizon::inflated_solids;
 use crate::lp::Lp;
 use crate::miqp::{Miqp, MiqpBuilder, MiqpError, RowId, VarId, VarSpec};
@@ -345,16 +345,25 @@ impl P2 {
         }
         let offset = w1 * n as f64 * goal_point.norm_squared();
 
-        // S_1 (and G_1): alpha' p_t + (M - b) z <= M, M the largest alpha' p over the world.
-        let inside_rows =
-            |b: &mut MiqpBuilder, region: &Cuboid, pt: &[VarId; 3], z: &[VarId; 6]| {
+        // A visit of `region` at one step: its face binaries (named `{faces}_{face}`) and its
+        // visit binary; S_1 (and G_1): alpha' p_t + (M - b) z <= M, M the largest alpha' p
+        // over the world; S_2 (and G_2): L ztilde - sum_l z <= 0.
+        let visit_at =
+            |b: &mut MiqpBuilder, region: &Cuboid, pt: &[VarId; 3], faces: &str, visit: String| {
+                let z = FaceDir::ALL
+                    .map(|f| b.add_var(VarSpec::binary().named(format!("{faces}_{}", f.name()))));
+                let zt = b.add_var(VarSpec::binary().named(visit));
                 let hs = region.half_spaces();
-                core::array::from_fn(|l| {
+                let rows: [RowId; 6] = core::array::from_fn(|l| {
                     let f = FaceDir::ALL[l];
                     let h = &hs[l];
-                    let m = max_over(&world, h).max(h.offset);
+                    let m = h.max_over(&world).max(h.offset);
                     b.add_le(&[(pt[f.axis().index()], f.sign()), (z[l], m - h.offset)], m)
-                })
+                });
+                let mut all_faces = vec![(zt, 6.0)];
+                all_faces.extend(z.iter().map(|&x| (x, -1.0)));
+                b.add_le(&all_faces, 0.0);
+                (zt, z, rows)
             };
 
         // The 3D search task, eqs S_1..S_6.
@@ -384,17 +393,14 @@ impl P2 {
                     let mut faces = Vec::with_capacity(n);
                     let mut rows = Vec::with_capacity(n);
                     for t in 1..=n {
-                        let zf = FaceDir::ALL.map(|f| {
-                            b.add_var(
-                                VarSpec::binary().named(format!("zf{o}_{i}_{c}_{t}_{}", f.name())),
-                            )
-                        });
-                        let zc = b.add_var(VarSpec::binary().named(format!("zc{o}_{i}_{c}_{t}")));
-                        rows.push(inside_rows(&mut b, &region, &p[t], &zf));
-                        // S_2: L ztilde - sum_l z <= 0.
-                        let mut s2 = vec![(zc, 6.0)];
-                        s2.extend(zf.iter().map(|&z| (z, -1.0)));
-                        b.add_le(&s2, 0.0);
+                        let (zc, zf, inside) = visit_at(
+                            &mut b,
+                            &region,
+                            &p[t],
+                            &format!("zf{o}_{i}_{c}_{t}"),
+                            format!("zc{o}_{i}_{c}_{t}"),
+                        );
+                        rows.push(inside);
                         visit.push(zc);
                         faces.push(zf);
                     }
@@ -450,7 +456,7 @@ impl P2 {
                 let r: [RowId; 6] = core::array::from_fn(|l| {
                     let f = FaceDir::ALL[l];
                     let h = &hs[l];
-                    let m = (h.offset - min_over(&world, h)).max(0.0);
+                    let m = (h.offset - h.min_over(&world)).max(0.0);
                     b.add_le(
                         &[(p[t][f.axis().index()], -f.sign()), (e[l], -m)],
                         -h.offset,
@@ -470,13 +476,9 @@ impl P2 {
         let mut goal_faces = Vec::with_capacity(n);
         let mut goal_rows = Vec::with_capacity(n);
         for t in 1..=n {
-            let y = FaceDir::ALL
-                .map(|f| b.add_var(VarSpec::binary().named(format!("yf_{t}_{}", f.name()))));
-            let yt = b.add_var(VarSpec::binary().named(format!("yg_{t}")));
-            goal_rows.push(inside_rows(&mut b, &goal, &p[t], &y));
-            let mut g2 = vec![(yt, 6.0)];
-            g2.extend(y.iter().map(|&x| (x, -1.0)));
-            b.add_le(&g2, 0.0);
+            let (yt, y, inside) =
+                visit_at(&mut b, &goal, &p[t], &format!("yf_{t}"), format!("yg_{t}"));
+            goal_rows.push(inside);
             goal_visit.push(yt);
             goal_faces.push(y);
         }
@@ -788,12 +790,12 @@ impl P2 {
                 let mut clear = None;
                 for l in 0..6 {
                     let h = &hs[l];
-                    let big_m = (h.offset - min_over(bx, h)).max(0.0);
+                    let big_m = (h.offset - h.min_over(bx)).max(0.0);
                     m.set_coefficient(s.rows[t - 1][l], e[l], -big_m)?;
-                    if max_over(bx, h) < h.offset - 1e-9 && !force(m, e[l], true)? {
+                    if h.max_over(bx) < h.offset - 1e-9 && !force(m, e[l], true)? {
                         return Ok(false);
                     }
-                    if min_over(bx, h) >= h.offset && fixing(m, e[l]).is_none() {
+                    if h.min_over(bx) >= h.offset && fixing(m, e[l]).is_none() {
                         clear = Some(l);
                     }
                 }
@@ -953,10 +955,10 @@ fn settle_region(
         let (z, faces, rows) = (r.visit[t - 1], &r.faces[t - 1], &r.rows[t - 1]);
         for l in 0..6 {
             let h = &hs[l];
-            let big_m = max_over(bx, h).max(h.offset);
+            let big_m = h.max_over(bx).max(h.offset);
             m.set_coefficient(rows[l], faces[l], big_m - h.offset)?;
             m.set_rhs(rows[l], big_m)?;
-            if min_over(bx, h) > h.offset + 1e-9 && !force(m, faces[l], false)? {
+            if h.min_over(bx) > h.offset + 1e-9 && !force(m, faces[l], false)? {
                 return Ok(false);
             }
         }
@@ -1121,34 +1123,6 @@ impl Structure for Search<'_> {
         }
         ok
     }
-}
-
-/// `alpha' p` at its largest over box `b`.
-fn max_over(b: &Cuboid, h: &HalfSpace) -> f64 {
-    (0..3)
-        .map(|i| {
-            h.normal[i]
-                * if h.normal[i] > 0.0 {
-                    b.max[i]
-                } else {
-                    b.min[i]
-                }
-        })
-        .sum()
-}
-
-/// `alpha' p` at its smallest over box `b`.
-fn min_over(b: &Cuboid, h: &HalfSpace) -> f64 {
-    (0..3)
-        .map(|i| {
-            h.normal[i]
-                * if h.normal[i] > 0.0 {
-                    b.min[i]
-                } else {
-                    b.max[i]
-                }
-        })
-        .sum()
 }
 
 /// PEP (eq `PEP`, `t = 1..T`) and IFP (eq `IFP`, `t = 1..T-1`) of a plan, recomputed from its

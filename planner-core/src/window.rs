@@ -580,7 +580,7 @@ impl Window {
                     ] {
                         let h = face_half_space(&lay.envelope, l);
                         // Non-negative too, for the step-1 row that holds no position.
-                        set_big_m(miqp, row, 0.0, max_over(&b, &neg(&h)).max(0.0) + 1.0)?;
+                        set_big_m(miqp, row, 0.0, neg(&h).max_over(&b).max(0.0) + 1.0)?;
                     }
                     miqp.fix_binary(step.faces[l], false)?;
                 }
@@ -606,7 +606,7 @@ impl Window {
                 if target.is_none() {
                     for (l, row) in slot.inside[t].iter().enumerate() {
                         let h = face_half_space(&lay.envelope, l);
-                        set_big_m(miqp, *row, 0.0, max_over(&loaded.forward[t + 1], &h) + 1.0)?;
+                        set_big_m(miqp, *row, 0.0, h.max_over(&loaded.forward[t + 1]) + 1.0)?;
                     }
                     miqp.fix_binary(z, false)?;
                 }
@@ -957,11 +957,11 @@ impl Layout {
                         (ok, ok)
                     } else {
                         let b = &boxes[t - 1];
-                        (max_over(b, h) >= h.offset, min_over(b, h) >= h.offset)
+                        (h.max_over(b) >= h.offset, h.min_over(b) >= h.offset)
                     };
                     let end = &boxes[t];
                     let (end_ok, end_always) =
-                        (max_over(end, h) >= h.offset, min_over(end, h) >= h.offset);
+                        (h.max_over(end) >= h.offset, h.min_over(end) >= h.offset);
                     usable[l] = start_ok && end_ok;
                     if start_always && end_always && free_face.is_none() {
                         free_face = Some(l);
@@ -970,10 +970,10 @@ impl Layout {
                         // p_0 is data: the row is 0 a <= 0 (the face is usable or fixed off).
                         set_big_m(miqp, step.at_start[l], 0.0, 0.0)?;
                     } else {
-                        let m = (h.offset - min_over(&boxes[t - 1], h)).max(0.0);
+                        let m = (h.offset - h.min_over(&boxes[t - 1])).max(0.0);
                         set_big_m(miqp, step.at_start[l], m, m - h.offset)?;
                     }
-                    let m = (h.offset - min_over(end, h)).max(0.0);
+                    let m = (h.offset - h.min_over(end)).max(0.0);
                     set_big_m(miqp, step.at_end[l], m, m - h.offset)?;
                 }
                 let on = step.faces.iter().position(|&a| bounds(miqp, a).0 > 0.5);
@@ -1009,7 +1009,7 @@ impl Layout {
                 let t = i + 1;
                 for (row, h) in slot.inside[i].iter().zip(&hs) {
                     // Inside across face l: alpha' p + M z <= b + M.
-                    let m = (max_over(&boxes[t], h) - h.offset).max(0.0);
+                    let m = (h.max_over(&boxes[t]) - h.offset).max(0.0);
                     set_big_m(miqp, *row, m, h.offset + m)?;
                 }
                 let inside = windows[k].is_some_and(|(first, last)| (first..=last).contains(&t));
@@ -1246,34 +1246,6 @@ const ROUNDING_SLACK_M: f64 = 1e-7;
 /// bottom, top).
 fn opposite(l: usize) -> usize {
     l ^ 1
-}
-
-/// `alpha' p` at its largest over box `b`.
-fn max_over(b: &Cuboid, h: &HalfSpace) -> f64 {
-    (0..3)
-        .map(|i| {
-            h.normal[i]
-                * if h.normal[i] > 0.0 {
-                    b.max[i]
-                } else {
-                    b.min[i]
-                }
-        })
-        .sum()
-}
-
-/// `alpha' p` at its smallest over box `b`.
-fn min_over(b: &Cuboid, h: &HalfSpace) -> f64 {
-    (0..3)
-        .map(|i| {
-            h.normal[i]
-                * if h.normal[i] > 0.0 {
-                    b.min[i]
-                } else {
-                    b.max[i]
-                }
-        })
-        .sum()
 }
 
 fn neg(h: &HalfSpace) -> HalfSpace {
