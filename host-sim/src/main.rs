@@ -162,20 +162,11 @@ fn main() -> ExitCode {
                 Ok(m) => m,
                 Err(code) => return code,
             };
+            let out = out.unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
             if reference {
-                let out = out.unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
                 let settings = planner_core::reference::MinTimeSettings::for_mission(&mission);
-                return match host_sim::reference::run(&mission, &settings, &out) {
-                    Ok(report) => {
-                        print!("{}", report.summary());
-                        println!("  written to {}", out.display());
-                        ExitCode::SUCCESS
-                    }
-                    Err(e) => {
-                        eprintln!("host-sim: {e}");
-                        ExitCode::FAILURE
-                    }
-                };
+                let summary = host_sim::reference::run(&mission, &settings, &out);
+                return printed(summary.map(|r| r.summary()), &out);
             }
             let mut settings = FlightSettings::for_mission(&mission);
             settings.horizon.window.steps = window_steps;
@@ -189,18 +180,7 @@ fn main() -> ExitCode {
             if let Some(steps) = max_steps {
                 settings.max_steps = steps;
             }
-            let out = out.unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
-            match plan(&mission, &settings, &out) {
-                Ok(report) => {
-                    print!("{}", report.summary());
-                    println!("  written to {}", out.display());
-                    ExitCode::SUCCESS
-                }
-                Err(e) => {
-                    eprintln!("host-sim: {e}");
-                    ExitCode::FAILURE
-                }
-            }
+            printed(plan(&mission, &settings, &out).map(|r| r.summary()), &out)
         }
         Command::Fly(args) => fly_command(*args),
         Command::Zones { mission, json } => {
@@ -244,6 +224,21 @@ fn plan(
     let report = Report::of_flight(mission, &flight);
     report.write(out, mission, &flight.route, &flight.trajectory)?;
     Ok(report)
+}
+
+/// Prints a planned flight's summary and where its files are, or the error.
+fn printed(summary: Result<String, Box<dyn std::error::Error>>, out: &std::path::Path) -> ExitCode {
+    match summary {
+        Ok(text) => {
+            print!("{text}");
+            println!("  written to {}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("host-sim: {e}");
+            ExitCode::FAILURE
+        }
+    }
 }
 
 /// `host-sim fly`: flies, judges, writes and prints; success only when the verdict passed.

@@ -1,36 +1,13 @@
 //! `host-sim plan` on a paper mission, as a user runs it; the written trajectory is judged
 //! again from the file, so the report cannot say what the samples do not show.
 
-use std::path::PathBuf;
-use std::process::Command;
-
 use host_sim::judge::judge;
 use host_sim::trajectory::Trajectory;
 use planner_core::mission::Mission;
 
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+mod support;
 
-/// Runs `host-sim plan MISSION ARGS --out <tmp>/NAME` from the workspace root; returns the
-/// output folder, stdout and the parsed report.json. The run must succeed.
-fn plan(mission: &str, args: &[&str], name: &str) -> (PathBuf, String, serde_json::Value) {
-    let out = std::env::temp_dir().join(format!("{name}-{}", std::process::id()));
-    let run = Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        .args(["plan", mission])
-        .args(args)
-        .arg("--out")
-        .arg(&out)
-        .current_dir(ROOT)
-        .output()
-        .expect("host-sim runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let report = std::fs::read_to_string(out.join("report.json")).unwrap();
-    let stdout = String::from_utf8(run.stdout).unwrap();
-    (out, stdout, serde_json::from_str(&report).unwrap())
-}
+use support::{plan, ROOT};
 
 #[test]
 fn one_face_from_the_side_is_searched_without_collision_and_ends_in_the_goal() {

@@ -6,44 +6,27 @@
 //! The second test is ignored because it fails today (rolling horizon 46-52 steps against a
 //! reference of at most 29: issue 4 stays open on it); `cargo test -- --ignored` runs it.
 
-use std::path::PathBuf;
-use std::process::Command;
-
 use host_sim::judge::judge;
 use host_sim::nominal::{fly, FlightSettings};
 use host_sim::trajectory::Trajectory;
 use planner_core::mission::Mission;
 
-const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+mod support;
+
+use support::{plan, ROOT};
 
 fn mission(name: &str) -> Mission {
     Mission::load(format!("{ROOT}/missions/{name}.toml")).unwrap()
 }
 
-/// Runs `host-sim plan --reference MISSION --out <tmp>/NAME`; the folder, stdout and report.
-fn plan_reference(mission: &str, name: &str) -> (PathBuf, String, serde_json::Value) {
-    let out = std::env::temp_dir().join(format!("{name}-{}", std::process::id()));
-    let run = Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        .args(["plan", "--reference", mission, "--out"])
-        .arg(&out)
-        .current_dir(ROOT)
-        .output()
-        .expect("host-sim runs");
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let report = std::fs::read_to_string(out.join("report.json")).unwrap();
-    let stdout = String::from_utf8(run.stdout).unwrap();
-    (out, stdout, serde_json::from_str(&report).unwrap())
-}
-
 /// The reference flight of paper-face-front, checked as any flight is; returns its mission
 /// time in steps and whether the search proved it minimal.
 fn reference_face_front() -> (f64, bool) {
-    let (out, stdout, report) =
-        plan_reference("missions/paper-face-front.toml", "host-sim-reference");
+    let (out, stdout, report) = plan(
+        "missions/paper-face-front.toml",
+        &["--reference"],
+        "host-sim-reference",
+    );
     eprintln!("{stdout}");
     let reference = &report["reference"];
     eprintln!(
