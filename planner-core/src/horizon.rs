@@ -390,28 +390,17 @@ impl Horizon {
         let solids_left_out = self.load_obstacles(state);
         let aim = self.aim(state, next);
         // Moved out for the period (no allocation) so the solve can borrow `self`.
-        let mut targets = core::mem::take(&mut self.targets);
+        let targets = core::mem::take(&mut self.targets);
         let obstacles = core::mem::take(&mut self.obstacles);
-        let mut updated = self.window.update(&WindowInputs {
+        // Every target is optional (and the goal held), so no target makes a window
+        // infeasible: a window is refused only for a blocked obstacle or a bad state.
+        let updated = self.window.update(&WindowInputs {
             state: *state,
             last_input_n: self.last_input_n,
             targets: &targets,
             obstacles: &obstacles,
             aim,
         });
-        if let Err(WindowError::TargetOutOfReach(_)) = updated {
-            // The goal (or a target) out of this window's reach: fly toward it instead.
-            for t in &mut targets {
-                t.mode = self.optional();
-            }
-            updated = self.window.update(&WindowInputs {
-                state: *state,
-                last_input_n: self.last_input_n,
-                targets: &targets,
-                obstacles: &obstacles,
-                aim,
-            });
-        }
         let inputs = WindowInputs {
             state: *state,
             last_input_n: self.last_input_n,
@@ -566,9 +555,9 @@ impl Horizon {
             .zip(&self.visited)
             .filter(|(_, &v)| !v)
             .map(|(t, _)| t.region);
-        // The goal after the last target. Optional, not terminal: a goal box in reach but
-        // behind an obstacle would make the window infeasible; the aim at its centre and the
-        // terminal rest bring the vehicle in and hold it there.
+        // The goal after the last target, held once entered (a plan passing through it would
+        // count it and overshoot). Optional, not terminal: a goal box in reach but behind an
+        // obstacle would make the window infeasible.
         let mut candidates = unvisited.chain(core::iter::once(self.goal));
         let next = candidates.next().unwrap_or(self.goal);
         let (mut from, mut elapsed_s) = (state.position_m, 0.0);
@@ -578,11 +567,12 @@ impl Horizon {
             if elapsed_s > horizon_s || self.targets.len() == self.settings.window.targets {
                 break;
             }
+            let is_goal = region == self.goal;
             self.targets.push(Target {
                 region: region.shrunk(self.settings.visit_margin_m),
-                mode: optional,
+                mode: if is_goal { self.held() } else { optional },
             });
-            if region == self.goal {
+            if is_goal {
                 break;
             }
             from = to;
@@ -616,6 +606,14 @@ impl Horizon {
     /// How the window treats the targets (and the goal) it is given.
     fn optional(&self) -> TargetMode {
         TargetMode::Optional {
+            skip_cost: self.settings.skip_cost,
+            step_cost: self.settings.visit_step_cost,
+        }
+    }
+
+    /// How the window treats the goal: entered, then held.
+    fn held(&self) -> TargetMode {
+        TargetMode::Hold {
             skip_cost: self.settings.skip_cost,
             step_cost: self.settings.visit_step_cost,
         }

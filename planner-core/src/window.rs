@@ -21,7 +21,9 @@
 //!   paper's per-face binaries `z_{tlc}` collapse into `z_{t,k}` since S_2 needs all six),
 //!   `sum_t z_{t,k} <= 1`, at least one when the target is required, targets in order;
 //! - the goal region, eqs G_1..G_3, as a target visited at step `N` (so the window ends in the
-//!   goal at rest, which is how the product holds there).
+//!   goal at rest), or held ([`TargetMode::Hold`]): then `z_{t,k}` means "inside from step `t`
+//!   on" (`z_t <= z_{t+1}`), which is how the rolling horizon enters the goal and stays there
+//!   rather than passing through it.
 //!
 //! Objective: `w1 PEP + w2 IFP` (eqs `PEP`, `IFP`, `SAR_objective`), PEP toward the caller's
 //! aim point and IFP starting from the last applied input `u_{-1}`, plus the cost-to-go of
@@ -108,6 +110,24 @@ pub enum TargetMode {
     },
     /// The goal: the window must end in it (at rest, by the terminal constraint).
     Terminal,
+    /// The goal, entered if worth it and then held: `z_{t,k}` means "inside from step `t`
+    /// to `N`" (`z_t <= z_{t+1}`, the region's rows at every step from the entry on), so a
+    /// plan cannot count the goal by passing through it. Leaving it unreached costs
+    /// `skip_cost`, and each step before the entry `step_cost` (entered at `t`:
+    /// `t step_cost`). Only the last loaded target may be held.
+    Hold {
+        /// The cost of not reaching it in this window.
+        skip_cost: f64,
+        /// The cost of one step outside it.
+        step_cost: f64,
+    },
+}
+
+impl TargetMode {
+    /// True when the window may leave the target unvisited.
+    pub fn is_optional(&self) -> bool {
+        matches!(self, TargetMode::Optional { .. } | TargetMode::Hold { .. })
+    }
 }
 
 /// A target region the window should visit.
@@ -145,6 +165,8 @@ pub enum WindowError {
     Blocked(usize, usize),
     /// The state is NaN or infinite.
     NotFinite,
+    /// Target `.0` is held ([`TargetMode::Hold`]) but is not the last one.
+    HeldNotLast(usize),
     /// A structural error of the underlying problem (a bug, never bad input).
     Miqp(MiqpError),
 }
@@ -156,6 +178,7 @@ impl core::fmt::Display for WindowError {
             WindowError::TargetOutOfReach(k) => write!(f, "target {k} is out of reach"),
             WindowError::Blocked(s, t) => write!(f, "obstacle {s} blocks step {t}"),
             WindowError::NotFinite => f.write_str("the state is not finite"),
+            WindowError::HeldNotLast(k) => write!(f, "target {k} is held but not the last"),
             WindowError::Miqp(e) => write!(f, "window structure: {e}"),
         }
     }
@@ -245,6 +268,13 @@ struct TargetSlot {
     inside: Vec<[BigMRow; 6]>,
     /// `-sum_t z <= -r` (r = 1 when required).
     at_least: RowId,
+    /// `sum_t z <= 1` (`<= N` when held: then every step from the entry is on).
+    at_most_once: RowId,
+    /// `z_t - z_{t+1} <= 0` when held (else `<= 1`, vacuous), `t = 1..N-1`.
+    monotone: Vec<RowId>,
+    /// With the previous slot: `visited_k <= visited_{k-1}` and the timing row (see
+    /// [`Window::new`]); none for the first slot.
+    after_previous: Option<(RowId, RowId)>,
 }
 
 /// The variables and rows of a window, fixed when it is built.
@@ -444,25 +474,34 @@ impl Window {
                 .collect();
             let ones: Vec<(VarId, f64)> = visits.iter().map(|&z| (z, 1.0)).collect();
             let minus: Vec<(VarId, f64)> = visits.iter().map(|&z| (z, -1.0)).collect();
-            b.add_le(&ones, 1.0);
+            let at_most_once = b.add_le(&ones, 1.0);
             let at_least = b.add_le(&minus, 0.0);
-            if let Some(prev) = targets.last() {
+            let monotone = visits
+                .windows(2)
+                .map(|w| b.add_le(&[(w[0], 1.0), (w[1], -1.0)], 1.0))
+                .collect();
+            // The coefficients on this slot's visits are data: those of a visit at one step
+            // are written here, a held slot's in `update`.
+            let after_previous = targets.last().map(|prev| {
                 // In order: visited_k <= visited_{k-1} ...
                 let mut order: Vec<(VarId, f64)> = ones.clone();
                 order.extend(prev.visits.iter().map(|&z| (z, -1.0)));
-                b.add_le(&order, 0.0);
-                // sum_t t z_{t,k-1} <= sum_t t z_{t,k} + N (1 - visited_k).
+                let order = b.add_le(&order, 0.0);
+                // ... and sum_t t z_{t,k-1} <= sum_t t z_{t,k} + N (1 - visited_k).
                 let mut timing: Vec<(VarId, f64)> = Vec::with_capacity(2 * n);
                 for t in 1..=n {
                     timing.push((prev.visits[t - 1], t as f64));
                     timing.push((visits[t - 1], (n - t) as f64));
                 }
-                b.add_le(&timing, n as f64);
-            }
+                (order, b.add_le(&timing, n as f64))
+            });
             targets.push(TargetSlot {
                 visits,
                 inside,
                 at_least,
+                at_most_once,
+                monotone,
+                after_previous,
             });
         }
 
@@ -517,6 +556,10 @@ impl Window {
         }
         if w.obstacles.len() > lay.config.obstacles {
             return Err(WindowError::Capacity("obstacles"));
+        }
+        let last = w.targets.len().saturating_sub(1);
+        if let Some(k) = (0..last).find(|&k| matches!(w.targets[k].mode, TargetMode::Hold { .. })) {
+            return Err(WindowError::HeldNotLast(k));
         }
         if !w.state.is_finite()
             || !w
@@ -588,21 +631,38 @@ impl Window {
             }
         }
         for (slot, target) in lay.targets.iter().zip(&loaded.targets) {
-            let (required, cost, step_cost) = match target.map(|t| t.mode) {
+            let mode = target.map(|t| t.mode);
+            let held = matches!(mode, Some(TargetMode::Hold { .. }));
+            let (required, skip_cost, step_cost) = match mode {
                 None => (false, 0.0, 0.0),
-                Some(TargetMode::Optional {
-                    skip_cost,
-                    step_cost,
-                }) => {
-                    self.offset += skip_cost;
-                    (false, -skip_cost, step_cost)
-                }
+                Some(
+                    TargetMode::Optional {
+                        skip_cost,
+                        step_cost,
+                    }
+                    | TargetMode::Hold {
+                        skip_cost,
+                        step_cost,
+                    },
+                ) => (false, skip_cost, step_cost),
                 Some(TargetMode::Required | TargetMode::Terminal) => (true, 0.0, 0.0),
             };
+            // A visit at t costs t step_cost - skip_cost; so does an entry at t, as minus
+            // step_cost for each step held, minus skip_cost for holding at N.
+            self.offset += skip_cost
+                + if held {
+                    (n + 1) as f64 * step_cost
+                } else {
+                    0.0
+                };
             for (t, &z) in slot.visits.iter().enumerate() {
                 miqp.unfix_binary(z)?;
-                // `visits[t]` is the visit at step t + 1.
-                miqp.set_linear_cost(z, cost + step_cost * (t + 1) as f64)?;
+                // `visits[t]` is the visit (or, held, inside) at step t + 1.
+                let cost = match (held, t + 1 == n) {
+                    (true, at_end) => -step_cost - if at_end { skip_cost } else { 0.0 },
+                    (false, _) => step_cost * (t + 1) as f64 - skip_cost,
+                };
+                miqp.set_linear_cost(z, cost)?;
                 if target.is_none() {
                     for (l, row) in slot.inside[t].iter().enumerate() {
                         let h = face_half_space(&lay.envelope, l);
@@ -612,6 +672,30 @@ impl Window {
                 }
             }
             miqp.set_rhs(slot.at_least, if required { -1.0 } else { 0.0 })?;
+            miqp.set_rhs(slot.at_most_once, if held { n as f64 } else { 1.0 })?;
+            for &row in &slot.monotone {
+                miqp.set_rhs(row, if held { 0.0 } else { 1.0 })?;
+            }
+            if let Some((order, timing)) = slot.after_previous {
+                // Held: visited_k is z_N, and the entry is at N + 1 - sum_t z_t, so the
+                // timing row is sum_t t z_{t,k-1} + sum_t z_t <= N + 1.
+                for (t, &z) in slot.visits.iter().enumerate() {
+                    let (in_order, in_timing) = match held {
+                        true => (f64::from(u8::from(t + 1 == n)), 1.0),
+                        false => (1.0, (n - t - 1) as f64),
+                    };
+                    miqp.set_coefficient(order, z, in_order)?;
+                    miqp.set_coefficient(timing, z, in_timing)?;
+                }
+                // An empty slot leaves the row sum_t t z_{t,k-1} <= rhs: vacuous even after a
+                // held slot, whose sum is at most N (N + 1) / 2.
+                let rhs = match (held, target.is_some()) {
+                    (true, _) => n + 1,
+                    (false, true) => n,
+                    (false, false) => n * (n + 1) / 2,
+                };
+                miqp.set_rhs(timing, rhs as f64)?;
+            }
         }
 
         let in_reach = lay.presolve(loaded, &mut self.root, miqp)?;
@@ -705,23 +789,32 @@ impl Window {
             }
         }
         // Each target at the first step, no earlier than the previous target's, where the plan
-        // is inside it and the presolve allows a visit.
+        // is inside it (held: from which it stays inside) and the presolve allows a visit.
         let mut earliest = 1;
         for (slot, target) in self.layout.targets.iter().zip(inputs.targets) {
-            let visit = (earliest..=n).find(|&t| {
-                let free = self
-                    .miqp
+            let free = |t: usize| {
+                self.miqp
                     .bounds(slot.visits[t - 1])
-                    .is_ok_and(|(_, hi)| hi > 0.5);
-                free && target.region.contains_closed(&plan.states[t].position_m)
-            });
-            match (visit, target.mode) {
-                (Some(t), _) => {
-                    out[slot.visits[t - 1].index()] = 1.0;
+                    .is_ok_and(|(_, hi)| hi > 0.5)
+            };
+            let inside = |t: usize| target.region.contains_closed(&plan.states[t].position_m);
+            let visit = match target.mode {
+                TargetMode::Hold { .. } => {
+                    (earliest..=n).find(|&t| (t..=n).all(|s| free(s) && inside(s)))
+                }
+                _ => (earliest..=n).find(|&t| free(t) && inside(t)),
+            };
+            match visit {
+                Some(t) => {
+                    let held = matches!(target.mode, TargetMode::Hold { .. });
+                    let last = if held { n } else { t };
+                    for z in &slot.visits[t - 1..last] {
+                        out[z.index()] = 1.0;
+                    }
                     earliest = t;
                 }
-                (None, TargetMode::Optional { .. }) => earliest = n + 1,
-                (None, _) => return None,
+                None if target.mode.is_optional() => earliest = n + 1,
+                None => return None,
             }
         }
         Some(())
@@ -864,7 +957,7 @@ impl Layout {
                 .iter()
                 .any(|&z| bounds(miqp, z).0 > 0.5);
             let later = must.get(k + 1).copied().unwrap_or(false);
-            must[k] = later || fixed_on || !matches!(target(k).mode, TargetMode::Optional { .. });
+            must[k] = later || fixed_on || !target(k).mode.is_optional();
         }
         let windows = &mut derived.windows;
         windows.iter_mut().for_each(|w| *w = None);
@@ -926,6 +1019,18 @@ impl Layout {
                 };
                 if !confine_to_visit(boxes, &target(k).region, first, last, &step) {
                     return Err(WindowError::TargetOutOfReach(k));
+                }
+                // Held from a fixed entry: inside at every later step too.
+                let entry = self.targets[k]
+                    .visits
+                    .iter()
+                    .position(|&z| bounds(miqp, z).0 > 0.5);
+                if let (TargetMode::Hold { .. }, Some(i)) = (target(k).mode, entry) {
+                    for t in i + 1..=n {
+                        if !confine_to_visit(boxes, &target(k).region, t, t, &step) {
+                            return Err(WindowError::TargetOutOfReach(k));
+                        }
+                    }
                 }
             }
             if !sweep(boxes, &step) {
@@ -1150,8 +1255,7 @@ impl Structure for Window {
         // Targets up to the last one required (or fixed on) must be visited: in order.
         let slots = &self.layout.targets;
         let last_must = (0..slots.len()).rev().find(|&k| {
-            let required = self.loaded.targets[k]
-                .is_some_and(|t| !matches!(t.mode, TargetMode::Optional { .. }));
+            let required = self.loaded.targets[k].is_some_and(|t| !t.mode.is_optional());
             required || slots[k].visits.iter().any(|&z| bounds(z).0 > 0.5)
         });
         let mut earliest = Some(1);
@@ -1168,9 +1272,13 @@ impl Structure for Window {
             let allowed = |t: &usize| bounds(slot.visits[*t - 1]).1 > 0.5;
             let region = target.region.inflated(ROUNDING_SLACK_M);
             let fixed_on = (1..=n).find(|&t| bounds(slot.visits[t - 1]).0 > 0.5);
-            let inside = (first..=n)
-                .filter(allowed)
-                .find(|&t| region.contains_closed(&position(t)));
+            let held = matches!(target.mode, TargetMode::Hold { .. });
+            let in_at = |t: usize| allowed(&t) && region.contains_closed(&position(t));
+            // Held: the first step from which the relaxation stays inside.
+            let inside = (first..=n).find(|&t| match held {
+                true => (t..=n).all(in_at),
+                false => in_at(t),
+            });
             let nearest = || {
                 (first..=n).filter(allowed).min_by(|&s, &t| {
                     let (ds, dt) = (region.distance(&position(s)), region.distance(&position(t)));
@@ -1186,7 +1294,9 @@ impl Structure for Window {
             };
             match visit {
                 Some(t) => {
-                    out[slot.visits[t - 1].index()] = 1.0;
+                    for z in &slot.visits[t - 1..if held { n } else { t }] {
+                        out[z.index()] = 1.0;
+                    }
                     earliest = Some(t);
                 }
                 None if must => return false,
@@ -1207,7 +1317,7 @@ impl Window {
                 break;
             };
             // An optional target may go unvisited in both halves: plain branching is better.
-            if matches!(target.mode, TargetMode::Optional { .. }) {
+            if target.mode.is_optional() {
                 break;
             }
             group.clear();

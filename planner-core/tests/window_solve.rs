@@ -231,6 +231,20 @@ fn varied_windows() -> Vec<(State, [Cuboid; 2], Vec<Target>)> {
                 optional(Point::new(60.0, 75.0, 12.0), 5.0, 20000.0),
             ],
         ),
+        (
+            moving(Point::new(100.0, 40.0, 10.0), Vector3::new(-12.0, 0.0, 0.0)),
+            [building, tower],
+            vec![
+                optional(Point::new(75.0, 40.0, 10.0), 4.0, 3000.0),
+                Target {
+                    region: cube(Point::new(55.0, 30.0, 10.0), 8.0),
+                    mode: TargetMode::Hold {
+                        skip_cost: 5000.0,
+                        step_cost: 100.0,
+                    },
+                },
+            ],
+        ),
     ]
 }
 
@@ -417,4 +431,85 @@ fn the_shifted_plan_is_never_beaten_by_a_worse_one() {
         cost <= shifted_cost + 1e-6,
         "{cost} > shifted {shifted_cost}"
     );
+}
+
+/// A held goal ([`TargetMode::Hold`]) counts from the step the plan enters it and stays: a
+/// vehicle flying through it at speed gets no credit for passing, and the window's cost is
+/// the input fluctuation plus `step_cost` per step before the entry, recomputed here from the
+/// plan alone.
+#[test]
+fn a_held_goal_counts_from_the_step_the_plan_stays_inside() {
+    let config = WindowConfig {
+        steps: 10,
+        obstacles: 1,
+        targets: 2,
+    };
+    let d = Dynamics::paper_evaluation();
+    let weights = WindowWeights {
+        path_error: 0.0,
+        input_fluctuation: 1.0,
+    };
+    let mut window = Window::new(config, &d, &envelope(), weights).unwrap();
+    // At 14 m/s along +x the vehicle is inside the 6 m goal box at step 1 whatever it does
+    // (braking from 14 m/s takes two steps), and beyond it at step 2 unless it brakes hard.
+    let goal = cube(Point::new(114.0, 0.0, 20.0), 6.0);
+    let step_cost = 1000.0;
+    for (mode, held) in [
+        (
+            TargetMode::Optional {
+                skip_cost: 1e5,
+                step_cost,
+            },
+            false,
+        ),
+        (
+            TargetMode::Hold {
+                skip_cost: 1e5,
+                step_cost,
+            },
+            true,
+        ),
+    ] {
+        let targets = [Target { region: goal, mode }];
+        let inputs = WindowInputs {
+            state: State {
+                position_m: Point::new(100.0, 0.0, 20.0),
+                velocity_mps: Vector3::new(14.0, 0.0, 0.0),
+            },
+            last_input_n: d.hover_input_n(),
+            targets: &targets,
+            obstacles: &[],
+            aim: goal.center(),
+        };
+        window.update(&inputs).unwrap();
+        let (status, cost, plan) = solve(&mut window, &inputs, None);
+        assert_eq!(status, Status::Optimal);
+        let entry = plan.visits[0].expect("the goal is reached");
+        let inside = |t: usize| {
+            goal.inflated(1e-6)
+                .contains_closed(&plan.states[t].position_m)
+        };
+        assert!(inside(entry));
+        let mut ifp = 0.0;
+        let mut previous = inputs.last_input_n;
+        for u in &plan.inputs_n {
+            ifp += (u - previous).norm_squared();
+            previous = *u;
+        }
+        let recomputed = ifp + entry as f64 * step_cost;
+        assert!(
+            (cost - recomputed).abs() <= 1e-4 * recomputed,
+            "held {held}: cost {cost} vs recomputed {recomputed}"
+        );
+        if held {
+            assert!(
+                (entry..=config.steps).all(inside),
+                "left the goal after {entry}"
+            );
+        } else {
+            // Counted on the way through, and not held.
+            assert_eq!(entry, 1);
+            assert!(!(1..=config.steps).all(inside));
+        }
+    }
 }
