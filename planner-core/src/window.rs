@@ -965,17 +965,25 @@ impl Layout {
             for (k, window) in windows.iter_mut().enumerate().take(slots) {
                 let region = &target(k).region;
                 let terminal = target(k).mode == TargetMode::Terminal;
+                let held = matches!(target(k).mode, TargetMode::Hold { .. });
                 let visits = &self.targets[k].visits;
-                let allowed = |t: &usize| {
-                    let b = &boxes[*t];
+                let meets = |t: usize| {
+                    let b = &boxes[t];
                     let meets =
                         (0..3).all(|i| b.min[i] <= region.max[i] && region.min[i] <= b.max[i]);
-                    meets && (!terminal || *t == n) && bounds(miqp, visits[*t - 1]).1 > 0.5
+                    meets && bounds(miqp, visits[t - 1]).1 > 0.5
+                };
+                // The steps of a visit; held, of an entry, inside at every step from it on.
+                let allowed = |t: &usize| match held {
+                    true => (*t..=n).all(meets),
+                    false => meets(*t) && (!terminal || *t == n),
                 };
                 let on = (1..=n).find(|&t| bounds(miqp, visits[t - 1]).0 > 0.5);
-                let found = match on {
-                    Some(t) => allowed(&t).then_some((t, t)),
-                    None => (1..=n).find(allowed).zip((1..=n).rev().find(allowed)),
+                let found = match (on, held) {
+                    (Some(t), false) => allowed(&t).then_some((t, t)),
+                    // Inside at t: entered by then.
+                    (Some(t), true) => (1..=t).find(allowed).map(|e| (e, t)),
+                    (None, _) => (1..=n).find(allowed).zip((1..=n).rev().find(allowed)),
                 };
                 *window = match (round, *window, found) {
                     (0, _, found) => found,
@@ -1020,13 +1028,9 @@ impl Layout {
                 if !confine_to_visit(boxes, &target(k).region, first, last, &step) {
                     return Err(WindowError::TargetOutOfReach(k));
                 }
-                // Held from a fixed entry: inside at every later step too.
-                let entry = self.targets[k]
-                    .visits
-                    .iter()
-                    .position(|&z| bounds(miqp, z).0 > 0.5);
-                if let (TargetMode::Hold { .. }, Some(i)) = (target(k).mode, entry) {
-                    for t in i + 1..=n {
+                // Held: entered by `last`, so inside at every step from it on.
+                if matches!(target(k).mode, TargetMode::Hold { .. }) {
+                    for t in last..=n {
                         if !confine_to_visit(boxes, &target(k).region, t, t, &step) {
                             return Err(WindowError::TargetOutOfReach(k));
                         }
@@ -1117,7 +1121,10 @@ impl Layout {
                     let m = (h.max_over(&boxes[t]) - h.offset).max(0.0);
                     set_big_m(miqp, *row, m, h.offset + m)?;
                 }
-                let inside = windows[k].is_some_and(|(first, last)| (first..=last).contains(&t));
+                // Held: z_t = 1 once entered, at any step from the earliest entry on.
+                let held = matches!(target(k).mode, TargetMode::Hold { .. });
+                let inside =
+                    windows[k].is_some_and(|(first, last)| t >= first && (held || t <= last));
                 if !inside {
                     if bounds(miqp, z).0 > 0.5 {
                         return Err(WindowError::TargetOutOfReach(k));
