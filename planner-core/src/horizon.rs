@@ -159,7 +159,9 @@ pub struct HorizonSettings {
     pub skip_cost: f64,
     /// The smallest weight on the path error toward the aim point. The paper's P2 is driven
     /// to the goal by G_3 within `T`; a short window has no such pull, so with `w1 = 0` it
-    /// would hover. This floor is the cost-to-go of distance still to fly.
+    /// would hover. The time to go (priced at `visit_step_cost` per period) is the main pull
+    /// now; this floor still draws the vehicle toward the aim's centre along the axes the
+    /// time to go leaves flat (those not the slowest to the region beyond).
     pub min_path_weight: f64,
     /// How far inside each target region (and the goal) the window plans its visit, metres
     /// (never past a region's mid-plane, [`Cuboid::shrunk`]). An optimal plan touches a
@@ -169,11 +171,11 @@ pub struct HorizonSettings {
     /// beside a cell (1 of 36 in 360 s), 1 m flies it. Visits are still marked on the full
     /// region ([`Horizon::observe`]).
     pub visit_margin_m: f64,
-    /// The cost of each step a window target's visit waits (in units of the objective):
-    /// the time part of the cost-to-go. The window otherwise only knows the path error
-    /// toward its aim and the input fluctuation, is indifferent to when it visits once near
-    /// the aim, and a vehicle at rest one metre from a region stays there, its visit planned
-    /// a step later every period.
+    /// The cost of each step a window target's visit waits (in units of the objective), and
+    /// per period of the time to go beyond the window ([`WindowWeights::time_to_go`]): the
+    /// time part of the cost-to-go, one price of time for both. Without it a window is
+    /// indifferent to when it visits once near the aim, and a vehicle at rest one metre from
+    /// a region stays there, its visit planned a step later every period.
     pub visit_step_cost: f64,
 }
 
@@ -304,6 +306,7 @@ impl Horizon {
         let weights = WindowWeights {
             path_error: mission.weights.path_error.max(settings.min_path_weight),
             input_fluctuation: mission.weights.input_fluctuation,
+            time_to_go: settings.visit_step_cost / mission.dynamics.dt_s,
         };
         let mut window = Window::new(
             settings.window,
@@ -319,6 +322,7 @@ impl Horizon {
             targets: &[],
             obstacles: &[],
             aim: mission.start.position_m,
+            to_go: mission.goal.region,
         };
         window.update(&hold).map_err(HorizonError::Window)?;
         let mut bnb =
@@ -386,28 +390,25 @@ impl Horizon {
     ) -> (Vector3<f64>, StepReport) {
         let start = clock.now();
         self.observe(state);
-        let next = self.load_targets(state);
+        let beyond = self.load_targets(state);
         let solids_left_out = self.load_obstacles(state);
-        let aim = self.aim(state, next);
+        let last = self.targets.last().map_or(beyond, |t| t.region);
+        let aim = self.toward(state, &last).center();
+        let to_go = self.toward(state, &beyond);
         // Moved out for the period (no allocation) so the solve can borrow `self`.
         let targets = core::mem::take(&mut self.targets);
         let obstacles = core::mem::take(&mut self.obstacles);
         // Every target is optional (and the goal held), so no target makes a window
         // infeasible: a window is refused only for a blocked obstacle or a bad state.
-        let updated = self.window.update(&WindowInputs {
-            state: *state,
-            last_input_n: self.last_input_n,
-            targets: &targets,
-            obstacles: &obstacles,
-            aim,
-        });
         let inputs = WindowInputs {
             state: *state,
             last_input_n: self.last_input_n,
             targets: &targets,
             obstacles: &obstacles,
             aim,
+            to_go,
         };
+        let updated = self.window.update(&inputs);
         let mut report = StepReport {
             source: PlanSource::Braking,
             nodes: 0,
@@ -492,13 +493,14 @@ impl Horizon {
         true
     }
 
-    /// The point the window's path error pulls toward: the last target in the window (the
-    /// look-ahead), or `next` when none is in reach; and when the way there is blocked, the
-    /// first corner of the obstacle-aware detour the route's travel model flies. This is the
-    /// cost-to-go beyond the window (DESIGN.md §4): a pull straight at a target behind a wall
-    /// would leave the vehicle hovering at the wall.
-    fn aim(&self, state: &State, next: Point) -> Point {
-        let target = self.targets.last().map_or(next, |t| t.region.center());
+    /// Where the window's cost-to-go pulls toward `region` (DESIGN.md §4): the region itself,
+    /// or, when the way there is blocked, a box of [`CORNER_REACHED_M`] around the first
+    /// corner of the obstacle-aware detour the route's travel model flies (a pull straight at
+    /// a target behind a wall would leave the vehicle hovering at the wall). The path error
+    /// pulls toward its centre from the last target in the window; the time to go is priced to
+    /// it from the first target beyond.
+    fn toward(&self, state: &State, region: &Cuboid) -> Cuboid {
+        let target = region.center();
         let airspace = Airspace::new(&self.solids, self.envelope);
         let path = self.model.leg_path(&state.position_m, &target, &airspace);
         // A corner the vehicle already holds (above a wall's near edge, say) pulls nowhere:
@@ -507,8 +509,11 @@ impl Horizon {
         corners
             .iter()
             .find(|c| (*c - state.position_m).norm() > CORNER_REACHED_M)
-            .copied()
-            .unwrap_or(target)
+            .and_then(|c| {
+                let half = Vector3::repeat(CORNER_REACHED_M);
+                Cuboid::new(c - half, c + half).ok()
+            })
+            .unwrap_or(*region)
     }
 
     /// Marks the targets whose interior region holds `state` as visited and returns their
@@ -534,9 +539,9 @@ impl Horizon {
 
     /// The next unvisited targets in route order (the goal once all are visited) that the
     /// travel model says the window can reach with time to spare: a target beyond the window
-    /// only multiplies the search, so it is left to the aim. Returns the centre of the next
-    /// target or goal, which the aim falls back to when none is in reach.
-    fn load_targets(&mut self, state: &State) -> Point {
+    /// only multiplies the search, so it is left to the cost-to-go. Returns the first region
+    /// not loaded (the goal when it is loaded), as planned (shrunk by the visit margin).
+    fn load_targets(&mut self, state: &State) -> Cuboid {
         self.targets.clear();
         // The window must end at rest: take off the time braking from the present velocity
         // takes. (Targets are optional, so one that proves out of reach costs search, not
@@ -558,26 +563,23 @@ impl Horizon {
         // The goal after the last target, held once entered (a plan passing through it would
         // count it and overshoot). Optional, not terminal: a goal box in reach but behind an
         // obstacle would make the window infeasible.
-        let mut candidates = unvisited.chain(core::iter::once(self.goal));
-        let next = candidates.next().unwrap_or(self.goal);
         let (mut from, mut elapsed_s) = (state.position_m, 0.0);
-        for region in core::iter::once(next).chain(candidates) {
+        for region in unvisited.chain(core::iter::once(self.goal)) {
+            let planned = region.shrunk(self.settings.visit_margin_m);
             let to = region.center();
             elapsed_s += self.model.leg_time_s(&from, &to, &airspace);
             if elapsed_s > horizon_s || self.targets.len() == self.settings.window.targets {
-                break;
+                return planned;
             }
             let is_goal = region == self.goal;
             self.targets.push(Target {
-                region: region.shrunk(self.settings.visit_margin_m),
+                region: planned,
                 mode: if is_goal { self.held() } else { optional },
             });
-            if is_goal {
-                break;
-            }
             from = to;
         }
-        next.center()
+        // The goal is in the window: nothing lies beyond it.
+        self.goal.shrunk(self.settings.visit_margin_m)
     }
 
     /// The inflated solids the window can reach, nearest first, as many as it has slots;

@@ -22,9 +22,10 @@
 //! 15 m/s). No acceleration lag is added: with drag the speed approaches its terminal value
 //! as `1 - (1 - eta)^k`, so from rest a climb loses about `dT / eta = 5 s` against this
 //! estimate and a level dash from rest about 1.3 s (the paper's vehicle reaches 15 m/s in two
-//! steps). For a straight leg the estimate is therefore a lower bound on the flight time
-//! between its ends for any admissible input sequence (from a velocity within the sustained
-//! speeds). Visiting each target at its centre, rather than anywhere in its region, errs the
+//! steps; [`TravelModel::lag_pos_s`] holds these lags, which the rolling horizon's time to go
+//! uses to price a velocity). For a straight leg the estimate is therefore a lower bound on
+//! the flight time between its ends for any admissible input sequence (from a velocity within
+//! the sustained speeds). Visiting each target at its centre, rather than anywhere in its region, errs the
 //! other way, by up to a region's half-width over the speed per target.
 //!
 //! # Obstacles
@@ -136,6 +137,15 @@ pub struct TravelModel {
     pub speed_pos_mps: Vector3<f64>,
     /// Sustained speed along -x, -y, -z (down), metres per second.
     pub speed_neg_mps: Vector3<f64>,
+    /// Along +x, +y, +z: the time lost against the sustained speed `v_s` accelerating from
+    /// rest, `v_s / a` with `a = f / m` the acceleration from rest, seconds (the climb's
+    /// `dT / eta = 5 s`, a level dash's 1.4 s). From a velocity `v` along the direction, the
+    /// time to cover `h` is then about `(h - lag v) / v_s + lag`: exact for large `h` on an
+    /// axis the velocity bound does not clamp, where `v` approaches `v_s` as
+    /// `v_s - (v_s - v_0) (1 - eta)^k`. A velocity away from the direction counts against.
+    pub lag_pos_s: Vector3<f64>,
+    /// The same along -x, -y, -z.
+    pub lag_neg_s: Vector3<f64>,
 }
 
 impl TravelModel {
@@ -156,18 +166,34 @@ impl TravelModel {
                 MIN_SPEED_MPS
             }
         };
+        // A direction the inputs cannot drive has no lag to speak of: it is priced slow.
+        let lag = |speed: f64, net_n: f64| {
+            let accel = net_n / dynamics.mass_kg;
+            if accel > 0.0 && accel.is_finite() {
+                speed / accel
+            } else {
+                0.0
+            }
+        };
         let mut pos = Vector3::zeros();
         let mut neg = Vector3::zeros();
+        let mut lag_pos = Vector3::zeros();
+        let mut lag_neg = Vector3::zeros();
         for i in 0..3 {
-            pos[i] = sustained(dynamics.input_n.max[i] - g[i], dynamics.velocity_mps.max[i]);
-            neg[i] = sustained(
+            let (up_n, down_n) = (
+                dynamics.input_n.max[i] - g[i],
                 g[i] - dynamics.input_n.min[i],
-                -dynamics.velocity_mps.min[i],
             );
+            pos[i] = sustained(up_n, dynamics.velocity_mps.max[i]);
+            neg[i] = sustained(down_n, -dynamics.velocity_mps.min[i]);
+            lag_pos[i] = lag(pos[i], up_n);
+            lag_neg[i] = lag(neg[i], down_n);
         }
         Self {
             speed_pos_mps: pos,
             speed_neg_mps: neg,
+            lag_pos_s: lag_pos,
+            lag_neg_s: lag_neg,
         }
     }
 

@@ -26,8 +26,10 @@
 //!   rather than passing through it.
 //!
 //! Objective: `w1 PEP + w2 IFP` (eqs `PEP`, `IFP`, `SAR_objective`), PEP toward the caller's
-//! aim point and IFP starting from the last applied input `u_{-1}`, plus the cost-to-go of
-//! every optional target left unvisited.
+//! aim point and IFP starting from the last applied input `u_{-1}`, plus the cost-to-go:
+//! that of every optional target left unvisited or visited late, and the time to go from the
+//! window's last free state to the region beyond it, from where that state's velocity
+//! carries the vehicle (`ToGo`: six rows and one variable `tau`, priced per second).
 //!
 //! The structure is made once for the largest case ([`WindowConfig`]); each period only data
 //! change: right-hand sides, bounds, linear costs, binary fixings and big-M coefficients.
@@ -72,6 +74,7 @@ use crate::dynamics::{Dynamics, State};
 use crate::geometry::{Cuboid, FaceDir, HalfSpace, Point};
 use crate::miqp::{Miqp, MiqpBuilder, MiqpError, RowId, VarId, VarSpec};
 use crate::reach::{confine_to_visit, reachable_boxes, step_bounds, sweep};
+use crate::sequence::TravelModel;
 
 /// The largest window a [`Window`] is built for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -91,6 +94,9 @@ pub struct WindowWeights {
     pub path_error: f64,
     /// `w2` on the input fluctuation penalty.
     pub input_fluctuation: f64,
+    /// Cost per second of the time to go from the window's last free state to
+    /// [`WindowInputs::to_go`] ([`ToGo`]): the time part of the cost-to-go beyond the window.
+    pub time_to_go: f64,
 }
 
 /// How a window treats a target.
@@ -152,6 +158,9 @@ pub struct WindowInputs<'a> {
     pub obstacles: &'a [Cuboid],
     /// The point the path error penalty pulls toward.
     pub aim: Point,
+    /// The region whose time to go is priced at the window's end (the next target beyond the
+    /// window, say), see [`ToGo`].
+    pub to_go: Cuboid,
 }
 
 /// Why a window cannot be set up, or is infeasible before any solve.
@@ -295,6 +304,50 @@ struct Layout {
     /// `[slot][t - 1]`.
     obstacles: Vec<Vec<ObstacleStep>>,
     targets: Vec<TargetSlot>,
+    to_go: ToGo,
+}
+
+/// The time to go beyond the window, as rows on its last free state `(p_e, v_e)`,
+/// `e = max(N - 1, 1)` (step `N` only brakes to the terminal rest, which the receding horizon
+/// never flies): per axis `i` and direction, the sustained-speed time of
+/// [`TravelModel`] from the point the velocity carries the vehicle to,
+/// `tau >= (lo_i - p_i - lag+_i v_i) / v+_i` and `tau >= (p_i + lag-_i v_i - hi_i) / v-_i`,
+/// `tau >= 0`, for the region `[lo, hi]`. The velocity is worth its lag: climbing at
+/// 3.19 m/s saves the 5 s a climb from rest loses, and a sink toward a region below is
+/// charged the climb it takes to stop (the climb's lag on the sink speed), so the window
+/// keeps climbing through a band of cells and stops a sink in time.
+#[derive(Debug, Clone, Copy)]
+struct ToGo {
+    tau: VarId,
+    /// `[axis][0]`: toward +, `[axis][1]`: toward -.
+    rows: [[RowId; 2]; 3],
+    model: TravelModel,
+    step: usize,
+}
+
+impl ToGo {
+    /// The rows' right-hand sides for `region`: `-lo_i / v+_i` and `hi_i / v-_i`.
+    fn rhs(&self, region: &Cuboid, axis: usize) -> [f64; 2] {
+        let m = &self.model;
+        [
+            -region.min[axis] / m.speed_pos_mps[axis],
+            region.max[axis] / m.speed_neg_mps[axis],
+        ]
+    }
+
+    /// `tau` of the state `x` for `region`.
+    fn of(&self, x: &State, region: &Cuboid) -> f64 {
+        let m = &self.model;
+        (0..3)
+            .flat_map(|i| {
+                let (p, v) = (x.position_m[i], x.velocity_mps[i]);
+                [
+                    (region.min[i] - p - m.lag_pos_s[i] * v) / m.speed_pos_mps[i],
+                    (p + m.lag_neg_s[i] * v - region.max[i]) / m.speed_neg_mps[i],
+                ]
+            })
+            .fold(0.0, f64::max)
+    }
 }
 
 /// The current window's data, as the presolve needs it.
@@ -505,6 +558,31 @@ impl Window {
             });
         }
 
+        // The time to go (see `ToGo`), its right-hand sides data.
+        let model = TravelModel::new(d);
+        let step = n.saturating_sub(1).max(1);
+        let tau = b.add_var(VarSpec::continuous(0.0, 1.0).named("tau"));
+        let rows = [0, 1, 2].map(|i| {
+            let (pe, ve) = (p[step][i], v[step][i]);
+            let (sp, sn) = (model.speed_pos_mps[i], model.speed_neg_mps[i]);
+            [
+                b.add_le(
+                    &[(tau, -1.0), (pe, -1.0 / sp), (ve, -model.lag_pos_s[i] / sp)],
+                    0.0,
+                ),
+                b.add_le(
+                    &[(tau, -1.0), (pe, 1.0 / sn), (ve, model.lag_neg_s[i] / sn)],
+                    0.0,
+                ),
+            ]
+        });
+        let to_go = ToGo {
+            tau,
+            rows,
+            model,
+            step,
+        };
+
         let miqp = b.build()?;
         let binaries = config.obstacles * 6 * n + config.targets * n;
         let derived = Derived {
@@ -525,6 +603,7 @@ impl Window {
                 first_vel,
                 obstacles,
                 targets,
+                to_go,
             },
             loaded: Loaded {
                 p0: Point::zeros(),
@@ -604,6 +683,24 @@ impl Window {
             let c = -2.0 * wts.input_fluctuation * w.last_input_n[i];
             miqp.set_linear_cost(lay.u[0][i], c)?;
         }
+        let to_go = &lay.to_go;
+        miqp.set_linear_cost(to_go.tau, wts.time_to_go)?;
+        for (i, rows) in to_go.rows.iter().enumerate() {
+            for (&row, rhs) in rows.iter().zip(to_go.rhs(&w.to_go, i)) {
+                miqp.set_rhs(row, rhs)?;
+            }
+        }
+        // `tau` is at most its value at the worst corner of the envelope and velocity bounds.
+        let worst = State {
+            position_m: lay.envelope.min,
+            velocity_mps: d.velocity_mps.min,
+        };
+        let other = State {
+            position_m: lay.envelope.max,
+            velocity_mps: d.velocity_mps.max,
+        };
+        let tau_max = to_go.of(&worst, &w.to_go).max(to_go.of(&other, &w.to_go));
+        miqp.set_bounds(to_go.tau, 0.0, tau_max + 1.0)?;
 
         // Slots: everything free again, unused slots switched off.
         for (steps, obstacle) in lay.obstacles.iter().zip(&loaded.obstacles) {
@@ -788,6 +885,10 @@ impl Window {
                 out[step.faces[choice].index()] = 1.0;
             }
         }
+        out[self.layout.to_go.tau.index()] = self
+            .layout
+            .to_go
+            .of(&plan.states[self.layout.to_go.step], &inputs.to_go);
         // Each target at the first step, no earlier than the previous target's, where the plan
         // is inside it (held: from which it stays inside) and the presolve allows a visit.
         let mut earliest = 1;

@@ -40,6 +40,7 @@ fn window_updates_and_solves_allocate_only_inside_clarabel() {
     let weights = WindowWeights {
         path_error: 1.0,
         input_fluctuation: 1.0,
+        time_to_go: 0.0,
     };
     // The anchor window of DESIGN.md §7, then windows along its plan and others with fewer
     // slots used (switched-off slots are data too).
@@ -70,6 +71,7 @@ fn window_updates_and_solves_allocate_only_inside_clarabel() {
         targets,
         obstacles,
         aim: Point::new(43.0, 100.0, 10.0),
+        to_go: Cuboid::new(Point::new(40.0, 97.0, 7.0), Point::new(46.0, 103.0, 13.0)).unwrap(),
     };
     let start = State::at_rest(Point::new(100.0, 40.0, 10.0));
     let first = inputs(start, &targets, &obstacles);

@@ -117,6 +117,7 @@ fn window_n2() -> Miqp {
     let weights = WindowWeights {
         path_error: 1.0,
         input_fluctuation: 0.5,
+        time_to_go: 0.0,
     };
     let mut window = Window::new(config, &dynamics, &envelope, weights).expect("window");
     let obstacle =
@@ -138,6 +139,7 @@ fn window_n2() -> Miqp {
         targets: &target,
         obstacles: &obstacle,
         aim: Point::new(21.0, 6.0, 10.0),
+        to_go: Cuboid::new(Point::new(20.0, 5.0, 9.0), Point::new(22.0, 7.0, 11.0)).unwrap(),
     };
     let stats = window.update(&inputs).expect("feasible");
     assert!(stats.free_binaries > 0, "{stats:?}");

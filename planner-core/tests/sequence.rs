@@ -1,7 +1,7 @@
 //! The visit order of `planner_core::sequence` against independent facts: brute-force optima,
 //! hand-computed leg times, obstacle geometry and the paper's four-face mission.
 
-use planner_core::dynamics::Dynamics;
+use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::mission::Mission;
 use planner_core::sequence::{
@@ -272,6 +272,61 @@ fn straight_legs_match_hand_computation() {
     let air = Airspace::new(&[], envelope(100.0));
     let b = o + Point::new(-40.0, 25.0, 7.0);
     assert_eq!(m.leg_time_s(&o, &b, &air), m.travel_time_s(&o, &b));
+}
+
+/// The lag of each axis and direction against a flight of eq `agent_dynamics` itself: from a
+/// velocity `v0` along the axis, at the extreme input (held to the speed bound), the steps to
+/// cover `h` are `(h - lag v0) / v_s + lag` within one step (the first step at or past `h`).
+#[test]
+fn lag_matches_flights_from_rest_and_from_speed() {
+    let d = Dynamics::paper_evaluation();
+    let m = model();
+    let g = d.gravity_force_n();
+    // Climb and sink, dash east and west; velocities toward, at speed, away.
+    for (axis, up) in [(2, true), (2, false), (0, true), (0, false)] {
+        let sign = if up { 1.0 } else { -1.0 };
+        let (speed, lag) = if up {
+            (m.speed_pos_mps[axis], m.lag_pos_s[axis])
+        } else {
+            (m.speed_neg_mps[axis], m.lag_neg_s[axis])
+        };
+        for v0 in [0.0, 0.5 * speed, speed, -0.5 * speed.min(3.0)] {
+            let h = 40.0 * speed;
+            let mut x = State::at_rest(Point::zeros());
+            x.velocity_mps[axis] = sign * v0;
+            let mut steps = 0;
+            while sign * x.position_m[axis] < h {
+                // The extreme input along the axis, no more than the speed bound allows.
+                let bound = if up {
+                    d.velocity_mps.max[axis]
+                } else {
+                    d.velocity_mps.min[axis]
+                };
+                let reach =
+                    (bound - (1.0 - d.drag) * x.velocity_mps[axis]) * d.mass_kg / d.dt_s + g[axis];
+                let extreme = if up {
+                    d.input_n.max[axis]
+                } else {
+                    d.input_n.min[axis]
+                };
+                let mut u = g;
+                u[axis] = if up {
+                    extreme.min(reach)
+                } else {
+                    extreme.max(reach)
+                };
+                x = d.step(&x, &u);
+                steps += 1;
+            }
+            let expected = (h - lag * v0) / speed + lag;
+            assert!(
+                (steps as f64 - expected).abs() <= 1.0,
+                "axis {axis} up {up} v0 {v0}: {steps} steps, the lag says {expected:.2}"
+            );
+        }
+    }
+    // The climb's lag is the velocity's time constant, dT / eta.
+    assert!((m.lag_pos_s.z - d.dt_s / d.drag).abs() < 1e-9);
 }
 
 #[test]

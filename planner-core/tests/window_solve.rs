@@ -7,6 +7,7 @@ use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Outcome, Status, StdClock};
 use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
+use planner_core::sequence::TravelModel;
 use planner_core::window::{
     Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
 };
@@ -26,6 +27,7 @@ fn envelope() -> Cuboid {
 const UNIT: WindowWeights = WindowWeights {
     path_error: 1.0,
     input_fluctuation: 1.0,
+    time_to_go: 0.0,
 };
 
 fn exact() -> Limits {
@@ -68,6 +70,7 @@ impl Anchor {
             targets: &self.targets,
             obstacles: &self.building,
             aim: Point::new(43.0, 100.0, 10.0),
+            to_go: cube(Point::new(43.0, 100.0, 10.0), 2.0),
         }
     }
 }
@@ -265,6 +268,7 @@ fn node_presolve_and_rounding_keep_the_optimum() {
             targets: &targets,
             obstacles: &obstacles,
             aim,
+            to_go: cube(aim, 2.0),
         };
         window.update(&inputs).unwrap();
         let (plain, plain_nodes) = search(&mut window, None, false);
@@ -331,6 +335,7 @@ fn obstacle_at_full_speed_is_never_cut() {
         targets: &targets,
         obstacles: &wall,
         aim: Point::new(90.0, 0.0, 10.0),
+        to_go: cube(Point::new(90.0, 0.0, 10.0), 2.0),
     };
     let config = WindowConfig {
         steps: 12,
@@ -368,6 +373,7 @@ fn a_window_whose_every_path_is_blocked_is_infeasible() {
         targets: &targets,
         obstacles: &wall,
         aim: Point::new(70.0, 0.0, 10.0),
+        to_go: cube(Point::new(70.0, 0.0, 10.0), 2.0),
     };
     let config = WindowConfig {
         steps: 10,
@@ -448,6 +454,7 @@ fn a_held_goal_counts_from_the_step_the_plan_stays_inside() {
     let weights = WindowWeights {
         path_error: 0.0,
         input_fluctuation: 1.0,
+        time_to_go: 0.0,
     };
     let mut window = Window::new(config, &d, &envelope(), weights).unwrap();
     // At 14 m/s along +x the vehicle is inside the 6 m goal box at step 1 whatever it does
@@ -480,6 +487,7 @@ fn a_held_goal_counts_from_the_step_the_plan_stays_inside() {
             targets: &targets,
             obstacles: &[],
             aim: goal.center(),
+            to_go: cube(goal.center(), 2.0),
         };
         window.update(&inputs).unwrap();
         let (status, cost, plan) = solve(&mut window, &inputs, None);
@@ -512,4 +520,53 @@ fn a_held_goal_counts_from_the_step_the_plan_stays_inside() {
             assert!(!(1..=config.steps).all(inside));
         }
     }
+}
+
+/// The time to go beyond the window is priced from its last free state: with time alone
+/// priced, a window toward a region far above climbs flat out up to the braking step, and its
+/// `tau` is the sustained-speed climb time from where that state's velocity carries it
+/// ([`TravelModel::lag_pos_s`]).
+#[test]
+fn the_time_to_go_is_priced_from_where_the_velocity_carries_the_vehicle() {
+    let config = WindowConfig {
+        steps: 6,
+        obstacles: 1,
+        targets: 1,
+    };
+    let d = Dynamics::paper_evaluation();
+    let weights = WindowWeights {
+        path_error: 0.0,
+        input_fluctuation: 1e-4,
+        time_to_go: 1000.0,
+    };
+    let mut window = Window::new(config, &d, &envelope(), weights).unwrap();
+    let region = Cuboid::new(Point::new(-5.0, -5.0, 80.0), Point::new(5.0, 5.0, 90.0)).unwrap();
+    let inputs = WindowInputs {
+        state: State::at_rest(Point::new(0.0, 0.0, 10.0)),
+        last_input_n: d.hover_input_n(),
+        targets: &[],
+        obstacles: &[],
+        aim: region.center(),
+        to_go: region,
+    };
+    window.update(&inputs).unwrap();
+    let (out, _) = search(&mut window, None, true);
+    assert_eq!(out.status, Status::Optimal);
+    let x = out.solution().unwrap();
+    let mut plan = WindowPlan::with_capacity(config);
+    window.read_plan(x, &inputs.state, &mut plan);
+    for u in &plan.inputs_n[..config.steps - 1] {
+        assert!((u.z - d.input_n.max.z).abs() < 1e-3, "not flat out: {u:?}");
+    }
+    let miqp = window.miqp();
+    let tau = miqp.vars().find(|&v| miqp.name(v) == Ok("tau")).unwrap();
+    let m = TravelModel::new(&d);
+    let last = plan.states[config.steps - 1];
+    let expected =
+        (80.0 - last.position_m.z - m.lag_pos_s.z * last.velocity_mps.z) / m.speed_pos_mps.z;
+    assert!(
+        (x[tau.index()] - expected).abs() < 1e-5,
+        "tau {} vs {expected}",
+        x[tau.index()]
+    );
 }

@@ -48,6 +48,7 @@ impl Case {
             targets,
             obstacles,
             aim: targets.last().expect("a target").region.center(),
+            to_go: targets.last().expect("a target").region,
         };
         let stats = window
             .update(&inputs)
@@ -97,6 +98,7 @@ impl Setup {
             weights: WindowWeights {
                 path_error: 1.0,
                 input_fluctuation: 1.0,
+                time_to_go: 0.0,
             },
         }
     }
@@ -109,6 +111,7 @@ impl Setup {
             weights: WindowWeights {
                 path_error: mission.weights.path_error,
                 input_fluctuation: mission.weights.input_fluctuation,
+                time_to_go: 0.0,
             },
         }
     }
