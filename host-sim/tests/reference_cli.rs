@@ -3,7 +3,7 @@
 //! hold the goal) must be within 15% of the reference P2 optimum's (the smallest horizon at
 //! which our branch-and-bound finds P2 feasible with the goal reached at its last step).
 //!
-//! The second test is ignored because it fails today (rolling horizon 46-52 steps against a
+//! The second test is ignored because it fails today (rolling horizon 42 steps against a
 //! reference of at most 29: issue 4 stays open on it); `cargo test -- --ignored` runs it.
 
 use host_sim::judge::judge;
@@ -76,7 +76,7 @@ fn the_reference_p2_flight_of_one_face_is_written_and_passes_the_judge() {
 }
 
 #[test]
-#[ignore = "fails today: the rolling horizon takes 1.6-1.8 x the reference (issue 4)"]
+#[ignore = "fails today: the rolling horizon takes 1.45 x the reference on face-front (issue 4)"]
 fn rolling_horizon_mission_time_is_within_15_percent_of_the_reference_p2() {
     let (steps, proven_minimal) = reference_face_front();
     let m = mission("paper-face-front");
