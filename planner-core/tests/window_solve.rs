@@ -248,6 +248,18 @@ fn varied_windows() -> Vec<(State, [Cuboid; 2], Vec<Target>)> {
                 },
             ],
         ),
+        (
+            // A held goal alone, beyond the tower: entered late or not at all.
+            moving(Point::new(10.0, 50.0, 20.0), Vector3::new(6.0, 0.0, 2.0)),
+            [building, tower],
+            vec![Target {
+                region: cube(Point::new(62.0, 48.0, 25.0), 10.0),
+                mode: TargetMode::Hold {
+                    skip_cost: 20000.0,
+                    step_cost: 500.0,
+                },
+            }],
+        ),
     ]
 }
 
