@@ -230,6 +230,18 @@ struct RegionRef<'a> {
     rows: &'a [[RowId; 6]],
 }
 
+impl CubeVars {
+    /// The cube's region with its visit and face binaries and its S_1 rows.
+    fn region_ref(&self) -> RegionRef<'_> {
+        RegionRef {
+            region: &self.region,
+            visit: &self.visit,
+            faces: &self.faces,
+            rows: &self.rows,
+        }
+    }
+}
+
 /// Program P2 of one mission; see the [module docs](self).
 #[derive(Debug, Clone)]
 pub struct P2 {
@@ -660,6 +672,16 @@ impl P2 {
 
     /// The presolve of `miqp` (this problem's structure with some binaries fixed), using
     /// `boxes` as scratch; false if it proves no feasible point.
+    /// The goal region with its visit and face binaries and its G_1 rows.
+    fn goal_ref(&self) -> RegionRef<'_> {
+        RegionRef {
+            region: &self.goal_region,
+            visit: &self.goal_visit,
+            faces: &self.goal_faces,
+            rows: &self.goal_rows,
+        }
+    }
+
     fn presolve_into(&self, miqp: &mut Miqp, boxes: &mut [Cuboid]) -> bool {
         self.presolve_checked(miqp, boxes).unwrap_or(false)
     }
@@ -699,23 +721,13 @@ impl P2 {
         }
 
         // The boxes: the goal in its window, every cube of a selected zone in its steps.
-        let goal = RegionRef {
-            region: &self.goal_region,
-            visit: &self.goal_visit,
-            faces: &self.goal_faces,
-            rows: &self.goal_rows,
-        };
+        let goal = self.goal_ref();
         let must: Vec<RegionRef<'_>> = self
             .zones
             .iter()
             .filter(|z| fixing(m, z.select) == Some(true))
             .flat_map(|z| z.cubes.iter())
-            .map(|c| RegionRef {
-                region: &c.region,
-                visit: &c.visit,
-                faces: &c.faces,
-                rows: &c.rows,
-            })
+            .map(CubeVars::region_ref)
             .collect();
         for _ in 0..3 {
             if !confine(m, boxes, &goal, tau, last, &step) {
@@ -740,13 +752,7 @@ impl P2 {
         for z in &self.zones {
             let off = fixing(m, z.select) == Some(false);
             for c in &z.cubes {
-                let r = RegionRef {
-                    region: &c.region,
-                    visit: &c.visit,
-                    faces: &c.faces,
-                    rows: &c.rows,
-                };
-                if !settle_region(m, boxes, &r, 1, if off { 0 } else { n })? {
+                if !settle_region(m, boxes, &c.region_ref(), 1, if off { 0 } else { n })? {
                     return Ok(false);
                 }
             }
@@ -1071,25 +1077,14 @@ impl Structure for Search<'_> {
             any
         };
         let (tau, last) = p2.config.goal_window;
-        let goal = RegionRef {
-            region: &p2.goal_region,
-            visit: &p2.goal_visit,
-            faces: &p2.goal_faces,
-            rows: &p2.goal_rows,
-        };
+        let goal = p2.goal_ref();
         ok &= region(out, &goal, &|t| (tau..=last).contains(&t));
         for (o, &q) in p2.q.iter().enumerate() {
             let mut chosen: Option<VarId> = None;
             for z in p2.zones.iter().filter(|z| z.object == o) {
                 let mut complete = true;
                 for c in &z.cubes {
-                    let r = RegionRef {
-                        region: &c.region,
-                        visit: &c.visit,
-                        faces: &c.faces,
-                        rows: &c.rows,
-                    };
-                    complete &= region(out, &r, &|_| true);
+                    complete &= region(out, &c.region_ref(), &|_| true);
                 }
                 let eligible =
                     !z.blocked && z.p_detect >= q && fixing(node, z.select) != Some(false);
