@@ -392,9 +392,11 @@ impl Horizon {
         self.observe(state);
         let beyond = self.load_targets(state);
         let solids_left_out = self.load_obstacles(state);
-        let last = self.targets.last().map_or(beyond, |t| t.region);
-        let aim = self.toward(state, &last).center();
         let to_go = self.toward(state, &beyond);
+        let aim = match self.targets.last() {
+            Some(t) => self.toward(state, &t.region).center(),
+            None => to_go.center(),
+        };
         // Moved out for the period (no allocation) so the solve can borrow `self`.
         let targets = core::mem::take(&mut self.targets);
         let obstacles = core::mem::take(&mut self.obstacles);

@@ -134,6 +134,11 @@ impl TargetMode {
     pub fn is_optional(&self) -> bool {
         matches!(self, TargetMode::Optional { .. } | TargetMode::Hold { .. })
     }
+
+    /// True for [`TargetMode::Hold`]: a visit means inside from then to the window's end.
+    pub fn is_held(&self) -> bool {
+        matches!(self, TargetMode::Hold { .. })
+    }
 }
 
 /// A target region the window should visit.
@@ -637,7 +642,7 @@ impl Window {
             return Err(WindowError::Capacity("obstacles"));
         }
         let last = w.targets.len().saturating_sub(1);
-        if let Some(k) = (0..last).find(|&k| matches!(w.targets[k].mode, TargetMode::Hold { .. })) {
+        if let Some(k) = (0..last).find(|&k| w.targets[k].mode.is_held()) {
             return Err(WindowError::HeldNotLast(k));
         }
         if !w.state.is_finite()
@@ -690,16 +695,17 @@ impl Window {
                 miqp.set_rhs(row, rhs)?;
             }
         }
-        // `tau` is at most its value at the worst corner of the envelope and velocity bounds.
-        let worst = State {
+        // `tau` is at most its largest row over the envelope and velocity bounds: the rows
+        // toward + peak at the low corner, those toward - at the high one.
+        let low = State {
             position_m: lay.envelope.min,
             velocity_mps: d.velocity_mps.min,
         };
-        let other = State {
+        let high = State {
             position_m: lay.envelope.max,
             velocity_mps: d.velocity_mps.max,
         };
-        let tau_max = to_go.of(&worst, &w.to_go).max(to_go.of(&other, &w.to_go));
+        let tau_max = to_go.of(&low, &w.to_go).max(to_go.of(&high, &w.to_go));
         miqp.set_bounds(to_go.tau, 0.0, tau_max + 1.0)?;
 
         // Slots: everything free again, unused slots switched off.
@@ -729,7 +735,7 @@ impl Window {
         }
         for (slot, target) in lay.targets.iter().zip(&loaded.targets) {
             let mode = target.map(|t| t.mode);
-            let held = matches!(mode, Some(TargetMode::Hold { .. }));
+            let held = mode.is_some_and(|m| m.is_held());
             let (required, skip_cost, step_cost) = match mode {
                 None => (false, 0.0, 0.0),
                 Some(
@@ -899,17 +905,14 @@ impl Window {
                     .is_ok_and(|(_, hi)| hi > 0.5)
             };
             let inside = |t: usize| target.region.contains_closed(&plan.states[t].position_m);
-            let visit = match target.mode {
-                TargetMode::Hold { .. } => {
-                    (earliest..=n).find(|&t| (t..=n).all(|s| free(s) && inside(s)))
-                }
-                _ => (earliest..=n).find(|&t| free(t) && inside(t)),
-            };
+            let held = target.mode.is_held();
+            let visit = (earliest..=n).find(|&t| match held {
+                true => (t..=n).all(|s| free(s) && inside(s)),
+                false => free(t) && inside(t),
+            });
             match visit {
                 Some(t) => {
-                    let held = matches!(target.mode, TargetMode::Hold { .. });
-                    let last = if held { n } else { t };
-                    for z in &slot.visits[t - 1..last] {
+                    for z in &slot.visits[t - 1..if held { n } else { t }] {
                         out[z.index()] = 1.0;
                     }
                     earliest = t;
@@ -1066,7 +1069,7 @@ impl Layout {
             for (k, window) in windows.iter_mut().enumerate().take(slots) {
                 let region = &target(k).region;
                 let terminal = target(k).mode == TargetMode::Terminal;
-                let held = matches!(target(k).mode, TargetMode::Hold { .. });
+                let held = target(k).mode.is_held();
                 let visits = &self.targets[k].visits;
                 let meets = |t: usize| {
                     let b = &boxes[t];
@@ -1130,7 +1133,7 @@ impl Layout {
                     return Err(WindowError::TargetOutOfReach(k));
                 }
                 // Held: entered by `last`, so inside at every step from it on.
-                if matches!(target(k).mode, TargetMode::Hold { .. }) {
+                if target(k).mode.is_held() {
                     for t in last..=n {
                         if !confine_to_visit(boxes, &target(k).region, t, t, &step) {
                             return Err(WindowError::TargetOutOfReach(k));
@@ -1223,7 +1226,7 @@ impl Layout {
                     set_big_m(miqp, *row, m, h.offset + m)?;
                 }
                 // Held: z_t = 1 once entered, at any step from the earliest entry on.
-                let held = matches!(target(k).mode, TargetMode::Hold { .. });
+                let held = target(k).mode.is_held();
                 let inside =
                     windows[k].is_some_and(|(first, last)| t >= first && (held || t <= last));
                 if !inside {
@@ -1380,7 +1383,7 @@ impl Structure for Window {
             let allowed = |t: &usize| bounds(slot.visits[*t - 1]).1 > 0.5;
             let region = target.region.inflated(ROUNDING_SLACK_M);
             let fixed_on = (1..=n).find(|&t| bounds(slot.visits[t - 1]).0 > 0.5);
-            let held = matches!(target.mode, TargetMode::Hold { .. });
+            let held = target.mode.is_held();
             let in_at = |t: usize| allowed(&t) && region.contains_closed(&position(t));
             // Held: the first step from which the relaxation stays inside.
             let inside = (first..=n).find(|&t| match held {
