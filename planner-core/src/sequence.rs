@@ -28,6 +28,17 @@
 //! the sustained speeds). Visiting each target at its centre, rather than anywhere in its region, errs the
 //! other way, by up to a region's half-width over the speed per target.
 //!
+//! The estimate prices each leg alone, as if the vehicle flew on through its end at the
+//! sustained speed. What it cannot see is the cost of stopping: a sink at 15 m/s takes the
+//! paper's vehicle 8 steps and 50 m to stop, a climb one step. A second model,
+//! [`TravelModel::ending_at_rest`], charges every leg the stop of each axis it moves on
+//! ([`stop_lag_s`], exact for eq `agent_dynamics`). Neither is right for every mission: the
+//! rehearsal of the horizon module flies the order of each and keeps the faster.
+//!
+//! The max-metric has plateaus: many orders take the same time. The search breaks the ties
+//! by length ([`SequenceProblem::leg_cost`], [`TIE_BREAK_S_PER_M`]); reported times are
+//! times.
+//!
 //! # Obstacles
 //! [`TravelModel::leg_time_s`] prices a leg around the (already inflated) obstacles of an
 //! [`Airspace`]: if the straight segment is clear it is the straight time; otherwise the
@@ -121,6 +132,16 @@ pub const EXACT_LIMIT_TARGETS: usize = 10;
 /// Seed of the kicks' pseudo-random sequence (fixed: the result is deterministic).
 const KICK_SEED: u64 = 0x2545_F491_4F6C_DD1D;
 
+/// Seconds the search adds per metre of a leg's straight length (not part of any reported
+/// time): a tie-break. The max-metric has plateaus, and among orders equally fast it picks
+/// the shortest (the paper's one-face missions: rows flown as a snake, not each in the same
+/// direction). 1 km adds 0.1 s, below the model's resolution.
+pub const TIE_BREAK_S_PER_M: f64 = 1e-4;
+
+/// The smallest move along an axis that a leg ending at rest stops from, metres: below it,
+/// a difference of coordinates is rounding.
+pub const MIN_MOVE_M: f64 = 1e-6;
+
 /// Detour candidates around one obstacle: over, under, 4 edges, 8 sides.
 const MAX_CANDIDATES: usize = 14;
 
@@ -146,6 +167,42 @@ pub struct TravelModel {
     pub lag_pos_s: Vector3<f64>,
     /// The same along -x, -y, -z.
     pub lag_neg_s: Vector3<f64>,
+    /// Along +x, +y, +z: the time lost against the sustained speed bringing a motion at that
+    /// speed to rest with the opposite extreme input, seconds ([`stop_lag_s`]: the paper's
+    /// vehicle stops a climb within its next step, helped by gravity, so it loses nothing;
+    /// a level dash loses 0.9 s).
+    pub stop_lag_pos_s: Vector3<f64>,
+    /// The same along -x, -y, -z (a sink, stopped by the climb's thrust margin: 4.7 s).
+    pub stop_lag_neg_s: Vector3<f64>,
+    /// Whether a leg is priced as ending at rest: along each axis it moves on, its time
+    /// includes that direction's stop lag. False in [`TravelModel::new`]; see
+    /// [`TravelModel::ending_at_rest`].
+    pub legs_end_at_rest: bool,
+}
+
+/// The time a motion at `speed` along an axis loses against that speed when it is brought
+/// to rest by the deceleration `brake_mps2` under the drag `eta` of eq `agent_dynamics`,
+/// seconds. Per step the velocity goes `v_{j+1} = (1 - eta) v_j - a dT` (the last step
+/// brakes less, to land on rest), so `v_j + c = (v_0 + c) (1 - eta)^j` with `c = a dT / eta`:
+/// rest takes `n` steps, the least with `v_n <= 0`, and covers `dT sum_{j<n} v_j`, which at
+/// `v_0` would take that over `v_0` (without drag `v_j = v_0 - j a dT`). Zero when the inputs
+/// cannot brake (a vehicle that cannot hover is refused by the mission's validation).
+pub fn stop_lag_s(speed: f64, brake_mps2: f64, drag: f64, dt_s: f64) -> f64 {
+    let dv = brake_mps2 * dt_s;
+    if !(dv > 0.0 && dv.is_finite() && speed > 0.0 && speed.is_finite() && dt_s > 0.0) {
+        return 0.0;
+    }
+    // The steps to rest, as a real number, then whole (less rounding).
+    let whole = |k: f64| (k - 1e-9).ceil().max(1.0);
+    let (steps, sum_v) = if drag > 0.0 {
+        let c = dv / drag;
+        let n = whole((c / (speed + c)).ln() / (1.0 - drag).ln());
+        (n, (speed + c) * (1.0 - (1.0 - drag).powf(n)) / drag - c * n)
+    } else {
+        let n = whole(speed / dv);
+        (n, n * speed - dv * n * (n - 1.0) / 2.0)
+    };
+    steps * dt_s - dt_s * sum_v / speed
 }
 
 impl TravelModel {
@@ -179,6 +236,8 @@ impl TravelModel {
         let mut neg = Vector3::zeros();
         let mut lag_pos = Vector3::zeros();
         let mut lag_neg = Vector3::zeros();
+        let mut stop_pos = Vector3::zeros();
+        let mut stop_neg = Vector3::zeros();
         for i in 0..3 {
             let (up_n, down_n) = (
                 dynamics.input_n.max[i] - g[i],
@@ -188,12 +247,37 @@ impl TravelModel {
             neg[i] = sustained(down_n, -dynamics.velocity_mps.min[i]);
             lag_pos[i] = lag(pos[i], up_n);
             lag_neg[i] = lag(neg[i], down_n);
+            // A motion along + is braked by the force that drives one along -, and back.
+            let m = dynamics.mass_kg;
+            let (eta, dt) = (dynamics.drag, dynamics.dt_s);
+            stop_pos[i] = stop_lag_s(pos[i], down_n / m, eta, dt);
+            stop_neg[i] = stop_lag_s(neg[i], up_n / m, eta, dt);
         }
         Self {
             speed_pos_mps: pos,
             speed_neg_mps: neg,
             lag_pos_s: lag_pos,
             lag_neg_s: lag_neg,
+            stop_lag_pos_s: stop_pos,
+            stop_lag_neg_s: stop_neg,
+            legs_end_at_rest: false,
+        }
+    }
+
+    /// This model with every leg priced as ending at rest ([`TravelModel::legs_end_at_rest`]).
+    ///
+    /// The sustained model prices a leg as if the vehicle flew on through its end at full
+    /// speed, and so a sink as fast as level flight. But a sink at 15 m/s is stopped only by
+    /// the climb's thrust margin `u_max - u_g`: it takes the paper's vehicle 8 steps and
+    /// 50 m, 4.7 s more than those metres take at speed, while a climb stops in one. This
+    /// model charges each leg the stop of every axis it moves on; a leg started at speed is
+    /// not credited. It is the second opinion on the visit order: it climbs the rows of a
+    /// face as a snake and sinks once, which the sustained model cannot see. The rehearsal
+    /// ([`crate::rehearsal`]) flies the order of each and keeps the faster.
+    pub fn ending_at_rest(self) -> Self {
+        Self {
+            legs_end_at_rest: true,
+            ..self
         }
     }
 
@@ -217,13 +301,20 @@ impl TravelModel {
             .min(self.speed_neg_mps.y)
     }
 
-    /// Time to cover `delta` metres along `axis`, seconds.
+    /// Time to cover `delta` metres along `axis` (and, for a leg that ends at rest, to stop),
+    /// seconds.
     fn axis_time_s(&self, axis: usize, delta: f64) -> f64 {
-        if delta >= 0.0 {
-            delta / self.speed_pos_mps[axis]
+        let (speed, stop) = if delta >= 0.0 {
+            (self.speed_pos_mps[axis], self.stop_lag_pos_s[axis])
         } else {
-            -delta / self.speed_neg_mps[axis]
-        }
+            (self.speed_neg_mps[axis], self.stop_lag_neg_s[axis])
+        };
+        let stop = if self.legs_end_at_rest && delta.abs() > MIN_MOVE_M {
+            stop
+        } else {
+            0.0
+        };
+        delta.abs() / speed + stop
     }
 
     /// Straight-leg time from `a` to `b` ignoring obstacles: the slowest axis dominates,
@@ -687,27 +778,50 @@ impl<'a> SequenceProblem<'a> {
     /// Time of the leg between two stops, seconds ([`TravelModel::leg_time_s`]); infinite
     /// for a leg into the start, out of the goal, or with an unknown target.
     pub fn leg_time_s(&self, from: Stop, to: Stop) -> f64 {
-        let a = match from {
-            Stop::Start => self.start,
-            Stop::Target(id) => match self.target_point(id) {
-                Some(p) => p,
-                None => return f64::INFINITY,
-            },
-            Stop::Goal => return f64::INFINITY,
-        };
-        self.time_from_s(&a, to)
+        match self.stop_point(from) {
+            Some(a) => self.time_from_s(&a, to),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// Where a leg out of `from` starts; `None` out of the goal or an unknown target.
+    fn stop_point(&self, from: Stop) -> Option<Point> {
+        match from {
+            Stop::Start => Some(self.start),
+            Stop::Target(id) => self.target_point(id),
+            Stop::Goal => None,
+        }
     }
 
     fn time_from_s(&self, a: &Point, to: Stop) -> f64 {
-        let b = match to {
-            Stop::Start => return f64::INFINITY,
-            Stop::Target(id) => match self.target_point(id) {
-                Some(p) => p,
-                None => return f64::INFINITY,
-            },
-            Stop::Goal => self.goal_point_from(a),
-        };
-        self.model.leg_time_s(a, &b, &self.airspace)
+        match self.point_from(a, to) {
+            Some(b) => self.model.leg_time_s(a, &b, &self.airspace),
+            None => f64::INFINITY,
+        }
+    }
+
+    /// Where the leg from `a` to `to` ends; `None` into the start or an unknown target.
+    fn point_from(&self, a: &Point, to: Stop) -> Option<Point> {
+        match to {
+            Stop::Start => None,
+            Stop::Target(id) => self.target_point(id),
+            Stop::Goal => Some(self.goal_point_from(a)),
+        }
+    }
+
+    /// The price of a leg in the search: its time plus [`TIE_BREAK_S_PER_M`] per metre of
+    /// its straight length, so that of two orders equally fast the shorter wins; infinite
+    /// where [`SequenceProblem::leg_time_s`] is.
+    pub fn leg_cost(&self, from: Stop, to: Stop) -> f64 {
+        let ends = self
+            .stop_point(from)
+            .and_then(|a| Some((a, self.point_from(&a, to)?)));
+        match ends {
+            Some((a, b)) => {
+                self.model.leg_time_s(&a, &b, &self.airspace) + TIE_BREAK_S_PER_M * (b - a).norm()
+            }
+            None => f64::INFINITY,
+        }
     }
 
     /// Time from `from` through `order` to the goal, seconds: the cost-to-go of a vehicle at
@@ -808,7 +922,7 @@ impl<'a> SequenceProblem<'a> {
         let mut order = Vec::new();
         let mut leg_times_s = Vec::new();
         for w in path.windows(2) {
-            let _ = leg_times_s.push(legs.cost(w[0], w[1]));
+            let _ = leg_times_s.push(legs.time_s(w[0], w[1]));
             if usize::from(w[1]) < n {
                 let _ = order.push(TargetId(w[1]));
             }
@@ -988,16 +1102,21 @@ impl Legs<'_, '_> {
             let col = if v == n + 1 { n } else { v };
             return m[u * (n + 1) + col];
         }
-        let stop = |i: usize| {
-            if i == n {
-                Stop::Start
-            } else if i == n + 1 {
-                Stop::Goal
-            } else {
-                Stop::Target(TargetId(i as u16))
-            }
-        };
-        self.problem.leg_time_s(stop(u), stop(v))
+        self.problem.leg_cost(self.stop(from), self.stop(to))
+    }
+
+    /// The time of a leg, without the tie-break of [`Legs::cost`], seconds.
+    fn time_s(&self, from: u16, to: u16) -> f64 {
+        self.problem.leg_time_s(self.stop(from), self.stop(to))
+    }
+
+    fn stop(&self, node: u16) -> Stop {
+        let n = self.n();
+        match usize::from(node) {
+            i if i == n => Stop::Start,
+            i if i == n + 1 => Stop::Goal,
+            _ => Stop::Target(TargetId(node)),
+        }
     }
 
     fn path_cost(&self, path: &[u16]) -> f64 {

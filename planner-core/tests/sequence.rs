@@ -103,25 +103,35 @@ impl Case {
     }
 }
 
-/// The optimum over all permutations, with the problem's own leg function.
+/// The price of `order` from the start to the goal, summed over the problem's own
+/// [`SequenceProblem::leg_cost`] (the time, tie-broken by length).
+fn order_cost(problem: &SequenceProblem<'_>, order: &[TargetId]) -> f64 {
+    let stops: Vec<Stop> = std::iter::once(Stop::Start)
+        .chain(order.iter().map(|&id| Stop::Target(id)))
+        .chain(std::iter::once(Stop::Goal))
+        .collect();
+    stops.windows(2).map(|w| problem.leg_cost(w[0], w[1])).sum()
+}
+
+/// The cheapest order over all permutations, with the problem's own leg price.
 fn brute_force(problem: &SequenceProblem<'_>) -> (f64, Vec<TargetId>) {
     let n = problem.target_count();
     let id = |i: usize| TargetId(i as u16);
     let from_start: Vec<f64> = (0..n)
-        .map(|j| problem.leg_time_s(Stop::Start, Stop::Target(id(j))))
+        .map(|j| problem.leg_cost(Stop::Start, Stop::Target(id(j))))
         .collect();
     let to_goal: Vec<f64> = (0..n)
-        .map(|i| problem.leg_time_s(Stop::Target(id(i)), Stop::Goal))
+        .map(|i| problem.leg_cost(Stop::Target(id(i)), Stop::Goal))
         .collect();
     let between: Vec<Vec<f64>> = (0..n)
         .map(|i| {
             (0..n)
-                .map(|j| problem.leg_time_s(Stop::Target(id(i)), Stop::Target(id(j))))
+                .map(|j| problem.leg_cost(Stop::Target(id(i)), Stop::Target(id(j))))
                 .collect()
         })
         .collect();
     if n == 0 {
-        return (problem.leg_time_s(Stop::Start, Stop::Goal), Vec::new());
+        return (problem.leg_cost(Stop::Start, Stop::Goal), Vec::new());
     }
     let mut perm: Vec<usize> = (0..n).collect();
     let mut best = (f64::INFINITY, Vec::new());
@@ -169,14 +179,21 @@ fn compare_with_brute_force(effort: Effort, obstacle: bool, ceiling: f64) -> (f6
             // The reported total is the path's own time.
             assert!((seq.total_s - problem.order_time_s(&seq.order)).abs() < 1e-9);
             assert!((seq.total_s - seq.leg_times_s.iter().sum::<f64>()).abs() < 1e-9);
-            assert!(seq.total_s >= opt - 1e-9, "below the optimum?");
+            let cost = order_cost(&problem, &seq.order);
+            assert!(cost >= opt - 1e-9, "below the optimum?");
+            // The tie-break is small: the time is within it of the cost.
+            assert!(
+                cost >= seq.total_s && cost - seq.total_s < 0.1,
+                "{cost} {}",
+                seq.total_s
+            );
             assert!(seq.is_clear(), "seed {seed} n {n}: a blocked leg");
-            let ratio = seq.total_s / opt;
-            if seq.total_s > opt + 1e-9 {
+            let ratio = cost / opt;
+            if cost > opt + 1e-9 {
                 misses += 1;
                 eprintln!(
-                    "seed {seed} n {n}: {:.6} vs optimum {opt:.6} ({ratio:.6}) {:?} vs {:?}",
-                    seq.total_s, seq.order, opt_order
+                    "seed {seed} n {n}: {cost:.6} vs optimum {opt:.6} ({ratio:.6}) {:?} vs {:?}",
+                    seq.order, opt_order
                 );
             }
             worst = worst.max(ratio);
@@ -583,4 +600,99 @@ fn paper_q09_four_faces_zone_1() {
     );
     // Deterministic.
     assert_eq!(problem.solve_with_cache(&mut cache), seq);
+}
+
+#[test]
+fn stop_lag_matches_flights_braking_from_the_sustained_speed() {
+    // Against eq agent_dynamics stepped here: from the sustained speed, the extreme opposite
+    // input until the next step would pass rest, then the input that lands on it.
+    for d in [Dynamics::paper_evaluation(), {
+        let mut frictionless = Dynamics::paper_evaluation();
+        frictionless.drag = 0.0;
+        frictionless
+    }] {
+        let m = TravelModel::new(&d);
+        let g = d.gravity_force_n();
+        for (axis, up) in [(2, true), (2, false), (0, true), (0, false)] {
+            let sign = if up { 1.0 } else { -1.0 };
+            let (speed, stop_lag) = if up {
+                (m.speed_pos_mps[axis], m.stop_lag_pos_s[axis])
+            } else {
+                (m.speed_neg_mps[axis], m.stop_lag_neg_s[axis])
+            };
+            let mut x = State::at_rest(Point::zeros());
+            x.velocity_mps[axis] = sign * speed;
+            let mut steps = 0;
+            while sign * x.velocity_mps[axis] > 1e-9 {
+                // The input that brings the velocity to rest in this step, if the bounds
+                // allow it; else the bound.
+                let to_rest = -(1.0 - d.drag) * x.velocity_mps[axis] * d.mass_kg / d.dt_s + g[axis];
+                let mut u = g;
+                u[axis] = to_rest.clamp(d.input_n.min[axis], d.input_n.max[axis]);
+                x = d.step(&x, &u);
+                steps += 1;
+                assert!(steps < 1000, "never stopped");
+            }
+            let flown = steps as f64 * d.dt_s - sign * x.position_m[axis] / speed;
+            assert!(
+                (flown - stop_lag).abs() < 1e-9,
+                "drag {} axis {axis} up {up}: {steps} steps lose {flown:.3} s, the model \
+                 says {stop_lag:.3}",
+                d.drag
+            );
+        }
+    }
+    // The paper's vehicle: a sink costs far more to stop than a climb or a level dash.
+    let m = model();
+    assert!(m.stop_lag_neg_s.z > 4.0 && m.stop_lag_pos_s.z < 0.1 && m.stop_lag_pos_s.x < 1.0);
+}
+
+#[test]
+fn a_leg_ending_at_rest_pays_the_stop_of_each_axis_it_moves_on() {
+    let sustained = model();
+    let at_rest = sustained.ending_at_rest();
+    let o = Point::new(50.0, 50.0, 50.0);
+    let sink = Point::new(50.0, 50.0, 30.0);
+    let level = Point::new(80.0, 50.0, 50.0);
+    let both = Point::new(80.0, 50.0, 30.0);
+    assert_eq!(sustained.travel_time_s(&o, &sink), 20.0 / 15.0);
+    assert_eq!(
+        at_rest.travel_time_s(&o, &sink),
+        20.0 / 15.0 + sustained.stop_lag_neg_s.z
+    );
+    assert_eq!(
+        at_rest.travel_time_s(&o, &level),
+        2.0 + sustained.stop_lag_pos_s.x
+    );
+    // The slowest axis, each with its own stop.
+    assert_eq!(
+        at_rest.travel_time_s(&o, &both),
+        (20.0 / 15.0 + sustained.stop_lag_neg_s.z).max(2.0 + sustained.stop_lag_pos_s.x)
+    );
+    assert_eq!(at_rest.travel_time_s(&o, &o), 0.0);
+}
+
+#[test]
+fn of_two_orders_equally_fast_the_shorter_is_flown() {
+    // From the start, A then B then the goal, or B then A: both take 2 + 2/3 + 2 s at
+    // 15 m/s per axis, but A first flies 70 m and B first 73.2 m.
+    let a = Point::new(60.0, 30.0, 10.0);
+    let b = Point::new(60.0, 40.0, 10.0);
+    let around = |p: Point| Cuboid::new(p.add_scalar(-0.5), p.add_scalar(0.5)).unwrap();
+    for targets in [vec![around(a), around(b)], vec![around(b), around(a)]] {
+        let goal = cuboid([29.5, 39.5, 9.5], [30.5, 40.5, 10.5]);
+        let problem = SequenceProblem::new(
+            model(),
+            Airspace::new(&[], envelope(100.0)),
+            Point::new(30.0, 30.0, 10.0),
+            &targets,
+            goal,
+        )
+        .unwrap();
+        let seq = problem.solve();
+        let first = problem.target_point(seq.order[0]).unwrap();
+        assert_eq!(first, a, "{:?}", seq.order);
+        let swapped = [seq.order[1], seq.order[0]];
+        assert!((problem.order_time_s(&swapped) - seq.total_s).abs() < 1e-9);
+    }
 }
