@@ -10,6 +10,8 @@
 //!    regions can be reached, the one whose visit sequence is cheapest (S_6, priced, not
 //!    assumed); then one open path through every chosen region to the goal
 //!    ([`crate::sequence`]), with the travel-time model the cost-to-go uses too.
+//!    [`crate::rehearsal`] can choose between the orders of two travel models and two
+//!    look-aheads by flying each on the nominal model first.
 //! 2. [`Horizon::step`], every period: mark the targets whose region holds the vehicle as
 //!    visited (a camera trigger toward the face), load the next targets, the solids in reach
 //!    and the measured state into the window ([`crate::window`]), solve it within a time
@@ -92,11 +94,15 @@ pub fn inflated_solids(mission: &Mission) -> Vec<Cuboid> {
 }
 
 /// Chooses a zone per object and orders every region of the chosen zones (see the module
-/// docs).
+/// docs), priced by the travel model of the mission's dynamics.
 pub fn plan_route(mission: &Mission) -> Result<Route, RouteError> {
+    plan_route_priced(mission, TravelModel::new(&mission.dynamics))
+}
+
+/// [`plan_route`] with the zones and the order priced by `model`.
+pub fn plan_route_priced(mission: &Mission, model: TravelModel) -> Result<Route, RouteError> {
     let solids = inflated_solids(mission);
     let airspace = Airspace::new(&solids, mission.envelope);
-    let model = TravelModel::new(&mission.dynamics);
     let start = mission.start.position_m;
     let sequence = |regions: &[Cuboid]| {
         let problem = SequenceProblem::new(model, airspace, start, regions, mission.goal.region)

@@ -19,6 +19,7 @@
 //! | one rolling-horizon window of Program P2 (feature `solver`) | `window` |
 //! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
 //! | zone choice (S_5, S_6), route, rolling horizon (feature `solver`) | `horizon` |
+//! | the route order and look-ahead chosen by flying them on the nominal model | `rehearsal` |
 //!
 //! The crate is `#![no_std]` unless the `std` feature is on. The model modules allocate
 //! nothing: every collection is a `heapless` one whose capacity is a constant of [`limits`].
@@ -47,5 +48,7 @@ pub mod lp;
 pub mod miqp;
 #[cfg(feature = "solver")]
 pub mod reference;
+#[cfg(feature = "solver")]
+pub mod rehearsal;
 #[cfg(feature = "solver")]
 pub mod window;

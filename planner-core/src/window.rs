@@ -95,7 +95,7 @@ pub struct WindowWeights {
     /// `w2` on the input fluctuation penalty.
     pub input_fluctuation: f64,
     /// Cost per second of the time to go from the window's last free state to
-    /// [`WindowInputs::to_go`] ([`ToGo`]): the time part of the cost-to-go beyond the window.
+    /// [`WindowInputs::to_go`] (`ToGo`): the time part of the cost-to-go beyond the window.
     pub time_to_go: f64,
 }
 
@@ -164,7 +164,7 @@ pub struct WindowInputs<'a> {
     /// The point the path error penalty pulls toward.
     pub aim: Point,
     /// The region whose time to go is priced at the window's end (the next target beyond the
-    /// window, say), see [`ToGo`].
+    /// window, say), see `ToGo`.
     pub to_go: Cuboid,
 }
 

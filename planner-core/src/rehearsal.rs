@@ -1,0 +1,237 @@
+//! Choosing how to fly a mission by flying it first, on the nominal model.
+//!
+//! Two decisions of the rolling horizon are priced by estimates only: the visit order, by the
+//! travel-time model of [`crate::sequence`], and how many targets a window looks ahead. The
+//! estimate prices each leg alone, so it cannot see what a leg's end velocity costs the next
+//! one. On the paper's one-face missions that is most of the gap to Program P2: the sustained
+//! model sinks as fast as it flies level, so it orders the rows "middle, top, then down",
+//! and a vehicle that sinks at 15 m/s takes nine seconds to stop for the next row. The model
+//! whose legs end at rest ([`TravelModel::ending_at_rest`]) climbs the rows as a snake and
+//! sinks once, into the goal. Which of the two flies faster depends on the mission (on
+//! paper-face-side the sustained order does), so each is flown.
+//!
+//! [`choose`] builds the candidates, the order of each travel model with the settings'
+//! look-ahead and with one target more, and rehearses each ([`rehearse`]): the rolling
+//! horizon flies it on eq `agent_dynamics` exactly, from the mission's start, every window
+//! searched to the node limit on a [`FrozenClock`] so that the rehearsal is deterministic.
+//! The candidate that first holds the goal with every target visited is kept; ties go to the
+//! lower objective of Program P2, `w1 PEP + w2 IFP` (eqs `PEP`, `IFP`) over the horizon `T`,
+//! and then to the earlier candidate. The rehearsal flies the plan it chooses, so on the
+//! nominal model the chosen flight is the one rehearsed.
+//!
+//! It runs before the flight: each candidate costs one nominal flight (about a second for
+//! the one-face missions and ten for the paper's 36 cells, release build).
+
+use core::time::Duration;
+
+use nalgebra::Vector3;
+
+use crate::bnb::Clock;
+use crate::dynamics::State;
+use crate::horizon::{
+    plan_route_priced, Horizon, HorizonError, HorizonSettings, Route, RouteError,
+};
+use crate::mission::Mission;
+use crate::reference::path_and_input_penalties;
+use crate::sequence::TravelModel;
+
+/// A [`Clock`] that never moves: a search on it ends by its node limit only.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct FrozenClock;
+
+impl Clock for FrozenClock {
+    fn now(&self) -> Duration {
+        Duration::ZERO
+    }
+}
+
+/// How the sequencer priced a candidate's order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pricing {
+    /// [`TravelModel::new`]: sinks at the sustained descent speed.
+    Sustained,
+    /// [`TravelModel::ending_at_rest`]: every leg brakes to rest.
+    EndingAtRest,
+}
+
+impl Pricing {
+    /// The travel model of `mission` this pricing orders by.
+    pub fn model(self, mission: &Mission) -> TravelModel {
+        let model = TravelModel::new(&mission.dynamics);
+        match self {
+            Pricing::Sustained => model,
+            Pricing::EndingAtRest => model.ending_at_rest(),
+        }
+    }
+
+    /// A short name, for reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Pricing::Sustained => "sustained",
+            Pricing::EndingAtRest => "ending-at-rest",
+        }
+    }
+}
+
+/// One way to fly a mission: a route and the rolling horizon's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Candidate {
+    /// How the route's order was priced.
+    pub pricing: Pricing,
+    /// The route.
+    pub route: Route,
+    /// The rolling horizon's settings.
+    pub settings: HorizonSettings,
+}
+
+/// What a rehearsal of one candidate flew.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rehearsal {
+    /// The step from which the vehicle held the goal with every target visited; `None` if
+    /// it had not come to rest there within the steps flown.
+    pub goal_step: Option<usize>,
+    /// Targets visited, of the route's.
+    pub visited: usize,
+    /// `w1 PEP + w2 IFP` over steps `1..=T` (the flight held at its last state and input
+    /// when it ended sooner; over the whole flight when it ran longer).
+    pub objective: f64,
+}
+
+impl Rehearsal {
+    /// True when `self` flew better than `other`: the goal held earlier, or as early for a
+    /// lower objective.
+    pub fn beats(&self, other: &Rehearsal) -> bool {
+        let step = |r: &Rehearsal| r.goal_step.unwrap_or(usize::MAX);
+        match step(self).cmp(&step(other)) {
+            core::cmp::Ordering::Less => true,
+            core::cmp::Ordering::Greater => false,
+            core::cmp::Ordering::Equal => self.objective < other.objective,
+        }
+    }
+}
+
+/// Why [`choose`] found nothing to fly.
+#[derive(Debug)]
+pub enum RehearsalError {
+    /// No route.
+    Route(RouteError),
+    /// The first candidate's rolling horizon could not be built.
+    Horizon(HorizonError),
+}
+
+impl core::fmt::Display for RehearsalError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            RehearsalError::Route(e) => write!(f, "no route: {e}"),
+            RehearsalError::Horizon(e) => write!(f, "planner: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for RehearsalError {}
+
+/// The candidate chosen, with every rehearsal flown.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    /// The candidate to fly.
+    pub chosen: Candidate,
+    /// Its index in `rehearsals`.
+    pub chosen_index: usize,
+    /// Each candidate rehearsed, with its pricing, look-ahead (targets per window) and
+    /// what it flew, in the order rehearsed.
+    pub rehearsals: Vec<(Pricing, usize, Rehearsal)>,
+}
+
+/// Flies `candidate` on the nominal model from the start of `mission`, for at most
+/// `max_steps` periods.
+pub fn rehearse(
+    mission: &Mission,
+    candidate: &Candidate,
+    max_steps: usize,
+) -> Result<Rehearsal, HorizonError> {
+    let mut horizon = Horizon::new(mission, candidate.route.clone(), candidate.settings)?;
+    let d = &mission.dynamics;
+    let mut state = mission.start;
+    let mut states = vec![state];
+    let mut inputs_n: Vec<Vector3<f64>> = Vec::new();
+    let mut outside_until = 0;
+    let mut goal_step = None;
+    // The budget never runs out on the frozen clock; any positive one does.
+    let budget = Duration::from_secs(1);
+    for k in 0..=max_steps {
+        let (u, _) = horizon.step(&state, &FrozenClock, budget);
+        let held = horizon.is_searched() && mission.goal.region.contains_closed(&state.position_m);
+        if !held {
+            outside_until = k + 1;
+        } else if state.velocity_mps.norm() < 1e-3 {
+            goal_step = Some(outside_until);
+            break;
+        }
+        if k == max_steps {
+            break;
+        }
+        inputs_n.push(u);
+        state = d.step(&state, &u);
+        states.push(state);
+    }
+    let horizon_steps = usize::from(mission.horizon_steps);
+    while states.len() <= horizon_steps {
+        states.push(State::at_rest(state.position_m));
+        inputs_n.push(*inputs_n.last().unwrap_or(&d.hover_input_n()));
+    }
+    let (pep, ifp) = path_and_input_penalties(&states, &inputs_n, &mission.goal.region.center());
+    Ok(Rehearsal {
+        goal_step,
+        visited: horizon.visited(),
+        objective: mission.weights.path_error * pep + mission.weights.input_fluctuation * ifp,
+    })
+}
+
+/// The candidates of `mission` (see the module docs), each rehearsed for at most
+/// `max_steps` periods, and the one that flew best. The first candidate (the sustained
+/// order at the settings' look-ahead) is what an unrehearsed flight would fly: its errors are
+/// returned; a later candidate whose rolling horizon cannot be built is left out.
+pub fn choose(
+    mission: &Mission,
+    settings: &HorizonSettings,
+    max_steps: usize,
+) -> Result<Choice, RehearsalError> {
+    let route = |pricing: Pricing| {
+        plan_route_priced(mission, pricing.model(mission)).map_err(RehearsalError::Route)
+    };
+    let candidate = |pricing: Pricing, route: &Route, look_ahead: usize| {
+        let mut settings = *settings;
+        settings.window.targets = look_ahead;
+        Candidate {
+            pricing,
+            route: route.clone(),
+            settings,
+        }
+    };
+    let (base_look_ahead, more) = (settings.window.targets, settings.window.targets + 1);
+    let sustained = route(Pricing::Sustained)?;
+    let at_rest = route(Pricing::EndingAtRest)?;
+    let first = candidate(Pricing::Sustained, &sustained, base_look_ahead);
+    let mut alternates = vec![candidate(Pricing::Sustained, &sustained, more)];
+    if at_rest.targets != sustained.targets {
+        alternates.push(candidate(Pricing::EndingAtRest, &at_rest, base_look_ahead));
+        alternates.push(candidate(Pricing::EndingAtRest, &at_rest, more));
+    }
+    let flown = rehearse(mission, &first, max_steps).map_err(RehearsalError::Horizon)?;
+    let mut rehearsals = vec![(first.pricing, base_look_ahead, flown)];
+    let (mut chosen, mut chosen_index) = (first, 0);
+    for c in alternates {
+        let Ok(r) = rehearse(mission, &c, max_steps) else {
+            continue;
+        };
+        rehearsals.push((c.pricing, c.settings.window.targets, r));
+        if r.beats(&rehearsals[chosen_index].2) {
+            (chosen, chosen_index) = (c, rehearsals.len() - 1);
+        }
+    }
+    Ok(Choice {
+        chosen,
+        chosen_index,
+        rehearsals,
+    })
+}
