@@ -52,12 +52,16 @@ enum Command {
         /// any machine).
         #[arg(long)]
         max_nodes: Option<u64>,
-        /// Targets a window looks ahead to.
+        /// Targets a window looks ahead to (the rehearsal also tries one more).
         #[arg(long, default_value_t = 2)]
         window_targets: usize,
         /// Steps flown at most (default: twice the mission horizon T).
         #[arg(long)]
         max_steps: Option<usize>,
+        /// Fly the sustained visit order with --window-targets, without rehearsing the
+        /// candidates first (each window searched to --max-nodes) and keeping the best.
+        #[arg(long)]
+        no_rehearsal: bool,
         /// Plan with the reference planner instead: the paper's Program P2 over the whole
         /// horizon (written to p2.lp), at the smallest horizon our branch-and-bound finds
         /// feasible with the goal reached at its last step; judge and write it the same way.
@@ -156,6 +160,7 @@ fn main() -> ExitCode {
             window_targets,
             max_nodes,
             max_steps,
+            no_rehearsal,
             reference,
         } => {
             let mission = match load(&mission) {
@@ -180,6 +185,7 @@ fn main() -> ExitCode {
             if let Some(steps) = max_steps {
                 settings.max_steps = steps;
             }
+            settings.rehearse = !no_rehearsal;
             printed(plan(&mission, &settings, &out).map(|r| r.summary()), &out)
         }
         Command::Fly(args) => fly_command(*args),

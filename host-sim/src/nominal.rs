@@ -12,6 +12,7 @@ use planner_core::horizon::{
     RouteError, StepReport,
 };
 use planner_core::mission::Mission;
+use planner_core::rehearsal::{choose, Choice, RehearsalError};
 use serde::Serialize;
 
 use crate::judge::{judge, Verdict};
@@ -26,17 +27,27 @@ pub struct FlightSettings {
     pub budget: Duration,
     /// Steps flown at most.
     pub max_steps: usize,
+    /// Choose the route's order and the look-ahead by rehearsing the candidates
+    /// ([`planner_core::rehearsal`]); otherwise fly the sustained order with
+    /// `horizon.window.targets`.
+    pub rehearse: bool,
 }
 
 impl FlightSettings {
     /// The defaults for `mission`: a budget of one period; at most twice the mission horizon,
     /// so a mission that overruns `T` is still flown to its end and the verdict says by how
-    /// much.
+    /// much; rehearsed. No visit margin: the vehicle of the nominal model is where its plan
+    /// puts it, and the margin is room for a flight controller's tracking error
+    /// ([`HorizonSettings::visit_margin_m`]), which `host-sim fly` keeps.
     pub fn for_mission(mission: &Mission) -> Self {
         Self {
-            horizon: HorizonSettings::default(),
+            horizon: HorizonSettings {
+                visit_margin_m: 0.0,
+                ..HorizonSettings::default()
+            },
             budget: Duration::from_secs_f64(mission.dynamics.dt_s),
             max_steps: 2 * usize::from(mission.horizon_steps),
+            rehearse: true,
         }
     }
 }
@@ -61,6 +72,15 @@ impl std::fmt::Display for FlightError {
 
 impl std::error::Error for FlightError {}
 
+impl From<RehearsalError> for FlightError {
+    fn from(e: RehearsalError) -> Self {
+        match e {
+            RehearsalError::Route(e) => FlightError::Route(e),
+            RehearsalError::Horizon(e) => FlightError::Horizon(e),
+        }
+    }
+}
+
 /// A flown mission: the samples, the planner's per-period reports and the route.
 pub struct Flight {
     /// Every sample, one per period.
@@ -69,6 +89,8 @@ pub struct Flight {
     pub periods: Vec<StepReport>,
     /// The route flown.
     pub route: Route,
+    /// The rehearsal that chose the route and the look-ahead, if one ran.
+    pub rehearsal: Option<Choice>,
 }
 
 /// Flies `mission`, calling `progress` after each period with (steps flown, visited, total).
@@ -77,9 +99,16 @@ pub fn fly(
     settings: &FlightSettings,
     mut progress: impl FnMut(usize, usize, usize),
 ) -> Result<Flight, FlightError> {
-    let route = plan_route(mission).map_err(FlightError::Route)?;
+    let (route, horizon_settings, rehearsal) = if settings.rehearse {
+        let choice = choose(mission, &settings.horizon, settings.max_steps)?;
+        let chosen = &choice.chosen;
+        (chosen.route.clone(), chosen.settings, Some(choice))
+    } else {
+        let route = plan_route(mission).map_err(FlightError::Route)?;
+        (route, settings.horizon, None)
+    };
     let mut horizon =
-        Horizon::new(mission, route.clone(), settings.horizon).map_err(FlightError::Horizon)?;
+        Horizon::new(mission, route.clone(), horizon_settings).map_err(FlightError::Horizon)?;
     let d = mission.dynamics;
     let clock = StdClock::new();
     let mut state = mission.start;
@@ -128,6 +157,7 @@ pub fn fly(
         trajectory: Trajectory::new(samples),
         periods,
         route,
+        rehearsal,
     })
 }
 
@@ -148,6 +178,9 @@ pub struct Report {
     pub estimated_time_s: f64,
     /// Planning figures.
     pub planning: Planning,
+    /// The candidates rehearsed and the one flown (`plan` unless `--no-rehearsal`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rehearsal: Option<RehearsalFigures>,
     /// The link between the flight controller and onboard (`fly` only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub link: Option<crate::fly::LinkFigures>,
@@ -164,6 +197,48 @@ pub struct ZoneChoice {
     pub p_detect: f64,
     /// Its cubes.
     pub cubes: usize,
+}
+
+/// What the rehearsal flew, per candidate, and what it chose.
+#[derive(Debug, Serialize)]
+pub struct RehearsalFigures {
+    /// The candidate flown.
+    pub chosen: RehearsedCandidate,
+    /// Every candidate rehearsed, in the order rehearsed.
+    pub candidates: Vec<RehearsedCandidate>,
+}
+
+/// One candidate of the rehearsal.
+#[derive(Debug, Clone, Serialize)]
+pub struct RehearsedCandidate {
+    /// How its order was priced (`sustained` or `ending-at-rest`).
+    pub order: &'static str,
+    /// Targets per window.
+    pub look_ahead: usize,
+    /// Step from which it held the goal with every target visited, if it did.
+    pub goal_step: Option<usize>,
+    /// `w1 PEP + w2 IFP` over the horizon.
+    pub objective: f64,
+}
+
+impl RehearsalFigures {
+    /// The figures of `choice`.
+    pub fn of(choice: &Choice) -> Self {
+        let candidates: Vec<RehearsedCandidate> = choice
+            .rehearsals
+            .iter()
+            .map(|(pricing, look_ahead, r)| RehearsedCandidate {
+                order: pricing.name(),
+                look_ahead: *look_ahead,
+                goal_step: r.goal_step,
+                objective: r.objective,
+            })
+            .collect();
+        Self {
+            chosen: candidates[choice.chosen_index].clone(),
+            candidates,
+        }
+    }
 }
 
 /// Per-window solve figures.
@@ -322,6 +397,7 @@ impl Report {
             estimated_time_s: route.estimated_time_s,
             zones,
             planning,
+            rehearsal: None,
             link: None,
             verdict,
         }
@@ -330,12 +406,15 @@ impl Report {
     /// The report of a nominal flight.
     pub fn of_flight(mission: &Mission, flight: &Flight) -> Self {
         let periods: Vec<PeriodFigures> = flight.periods.iter().map(PeriodFigures::from).collect();
-        Self::new(
-            mission,
-            &flight.route,
-            &flight.trajectory,
-            Planning::of(&periods, None),
-        )
+        Self {
+            rehearsal: flight.rehearsal.as_ref().map(RehearsalFigures::of),
+            ..Self::new(
+                mission,
+                &flight.route,
+                &flight.trajectory,
+                Planning::of(&periods, None),
+            )
+        }
     }
 
     /// Writes `report.json`, `trajectory.csv` and the plots of the flight into `out`.
@@ -401,6 +480,14 @@ impl Report {
             self.planning.fallbacks.shifted,
             self.planning.fallbacks.braking,
         );
+        if let Some(r) = &self.rehearsal {
+            text.push_str(&format!(
+                "  rehearsal: flew the {} order with {} targets ahead, best of {} candidates\n",
+                r.chosen.order,
+                r.chosen.look_ahead,
+                r.candidates.len()
+            ));
+        }
         if let Some(misses) = self.planning.deadline_misses {
             text.push_str(&format!("  deadline misses: {misses}\n"));
         }

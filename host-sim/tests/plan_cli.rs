@@ -133,11 +133,24 @@ fn time_weight_reaches_the_goal_earlier_and_energy_weight_flies_smoother() {
 }
 
 #[test]
-fn one_face_is_searched_from_the_front_and_from_above() {
-    // From the side: the first test of this file.
-    for name in ["paper-face-front", "paper-face-above"] {
+fn one_face_is_searched_from_the_front_from_above_and_from_the_side_within_35_steps() {
+    for name in ["paper-face-front", "paper-face-above", "paper-face-side"] {
         let (report, _) = experiment(name);
         assert_searched_safely_and_home(&report, 0.9);
+        let goal = &report["verdict"]["goal"];
+        assert_eq!(goal["latest_step"], 35, "{name}: {goal}");
+        assert_eq!(goal["held_by_deadline"], true, "{name}: {goal}");
+        // The rehearsal kept the flight it flew: on the nominal model, with the windows
+        // bounded by nodes, the judge sees the goal held from the step it rehearsed.
+        let rehearsal = &report["rehearsal"];
+        assert!(
+            rehearsal["candidates"].as_array().unwrap().len() >= 2,
+            "{rehearsal}"
+        );
+        assert_eq!(
+            rehearsal["chosen"]["goal_step"], goal["held_from_step"],
+            "{name}: {rehearsal}"
+        );
     }
 }
 

@@ -3,8 +3,9 @@
 //! hold the goal) must be within 15% of the reference P2 optimum's (the smallest horizon at
 //! which our branch-and-bound finds P2 feasible with the goal reached at its last step).
 //!
-//! The second test is ignored because it fails today (rolling horizon 42 steps against a
-//! reference of at most 29: issue 4 stays open on it); `cargo test -- --ignored` runs it.
+//! The reference is solved once (a minute per unsettled horizon) and shared by both tests.
+
+use std::sync::OnceLock;
 
 use host_sim::judge::judge;
 use host_sim::nominal::{fly, FlightSettings};
@@ -19,9 +20,14 @@ fn mission(name: &str) -> Mission {
     Mission::load(format!("{ROOT}/missions/{name}.toml")).unwrap()
 }
 
-/// The reference flight of paper-face-front, checked as any flight is; returns its mission
-/// time in steps and whether the search proved it minimal.
+/// The reference flight of paper-face-front, checked as any flight is (once, for both
+/// tests); returns its mission time in steps and whether the search proved it minimal.
 fn reference_face_front() -> (f64, bool) {
+    static REFERENCE: OnceLock<(f64, bool)> = OnceLock::new();
+    *REFERENCE.get_or_init(solve_reference_face_front)
+}
+
+fn solve_reference_face_front() -> (f64, bool) {
     let (out, stdout, report) = plan(
         "missions/paper-face-front.toml",
         &["--reference"],
@@ -76,7 +82,6 @@ fn the_reference_p2_flight_of_one_face_is_written_and_passes_the_judge() {
 }
 
 #[test]
-#[ignore = "fails today: the rolling horizon takes 1.45 x the reference on face-front (issue 4)"]
 fn rolling_horizon_mission_time_is_within_15_percent_of_the_reference_p2() {
     let (steps, proven_minimal) = reference_face_front();
     let m = mission("paper-face-front");
