@@ -18,6 +18,13 @@ use serde::Serialize;
 use crate::judge::{judge, Verdict};
 use crate::trajectory::{CameraShot, Sample, Trajectory};
 
+/// How far inside a region the nominal flight plans its visits, metres. The visit margin
+/// ([`HorizonSettings::visit_margin_m`], 1 m onboard) is room for a flight controller's
+/// tracking error, and the vehicle of the nominal model is exactly where its plan puts it;
+/// what is left is the solver's feasibility tolerance (about 1e-8), which must not put a
+/// shot just outside a region, where `p_d` falls below the zone's guarantee.
+pub const NOMINAL_VISIT_MARGIN_M: f64 = 1e-3;
+
 /// How a nominal flight is run.
 #[derive(Debug, Clone, Copy)]
 pub struct FlightSettings {
@@ -36,13 +43,11 @@ pub struct FlightSettings {
 impl FlightSettings {
     /// The defaults for `mission`: a budget of one period; at most twice the mission horizon,
     /// so a mission that overruns `T` is still flown to its end and the verdict says by how
-    /// much; rehearsed. No visit margin: the vehicle of the nominal model is where its plan
-    /// puts it, and the margin is room for a flight controller's tracking error
-    /// ([`HorizonSettings::visit_margin_m`]), which `host-sim fly` keeps.
+    /// much; rehearsed; visits planned [`NOMINAL_VISIT_MARGIN_M`] inside their regions.
     pub fn for_mission(mission: &Mission) -> Self {
         Self {
             horizon: HorizonSettings {
-                visit_margin_m: 0.0,
+                visit_margin_m: NOMINAL_VISIT_MARGIN_M,
                 ..HorizonSettings::default()
             },
             budget: Duration::from_secs_f64(mission.dynamics.dt_s),
