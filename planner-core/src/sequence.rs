@@ -193,11 +193,11 @@ pub fn stop_lag_s(speed: f64, brake_mps2: f64, drag: f64, dt_s: f64) -> f64 {
         return 0.0;
     }
     // The steps to rest, as a real number, then whole (less rounding).
-    let whole = |k: f64| (k - 1e-9).ceil().max(1.0);
+    let whole = |k: f64| libm::ceil(k - 1e-9).max(1.0);
     let (steps, sum_v) = if drag > 0.0 {
         let c = dv / drag;
-        let n = whole((c / (speed + c)).ln() / (1.0 - drag).ln());
-        (n, (speed + c) * (1.0 - (1.0 - drag).powf(n)) / drag - c * n)
+        let n = whole(libm::log(c / (speed + c)) / libm::log(1.0 - drag));
+        (n, (speed + c) * (1.0 - libm::pow(1.0 - drag, n)) / drag - c * n)
     } else {
         let n = whole(speed / dv);
         (n, n * speed - dv * n * (n - 1.0) / 2.0)
