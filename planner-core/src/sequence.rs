@@ -197,7 +197,8 @@ pub fn stop_lag_s(speed: f64, brake_mps2: f64, drag: f64, dt_s: f64) -> f64 {
     let (steps, sum_v) = if drag > 0.0 {
         let c = dv / drag;
         let n = whole(libm::log(c / (speed + c)) / libm::log(1.0 - drag));
-        (n, (speed + c) * (1.0 - libm::pow(1.0 - drag, n)) / drag - c * n)
+        let left = libm::pow(1.0 - drag, n); // (1 - eta)^n
+        (n, (speed + c) * (1.0 - left) / drag - c * n)
     } else {
         let n = whole(speed / dv);
         (n, n * speed - dv * n * (n - 1.0) / 2.0)
