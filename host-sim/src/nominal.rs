@@ -8,11 +8,10 @@ use std::time::Duration;
 
 use planner_core::bnb::StdClock;
 use planner_core::horizon::{
-    look_direction, plan_route, Horizon, HorizonError, HorizonSettings, PlanSource, Route,
-    RouteError, StepReport,
+    look_direction, plan_route, Horizon, HorizonSettings, PlanError, PlanSource, Route, StepReport,
 };
 use planner_core::mission::Mission;
-use planner_core::rehearsal::{choose, Choice, RehearsalError};
+use planner_core::rehearsal::{choose, Choice};
 use serde::Serialize;
 
 use crate::judge::{judge, Verdict};
@@ -57,35 +56,6 @@ impl FlightSettings {
     }
 }
 
-/// Why a flight could not start.
-#[derive(Debug)]
-pub enum FlightError {
-    /// No route (no usable zone, or sequencing refused).
-    Route(RouteError),
-    /// The planner could not be built.
-    Horizon(HorizonError),
-}
-
-impl std::fmt::Display for FlightError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            FlightError::Route(e) => write!(f, "no route: {e}"),
-            FlightError::Horizon(e) => write!(f, "planner: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for FlightError {}
-
-impl From<RehearsalError> for FlightError {
-    fn from(e: RehearsalError) -> Self {
-        match e {
-            RehearsalError::Route(e) => FlightError::Route(e),
-            RehearsalError::Horizon(e) => FlightError::Horizon(e),
-        }
-    }
-}
-
 /// A flown mission: the samples, the planner's per-period reports and the route.
 pub struct Flight {
     /// Every sample, one per period.
@@ -103,17 +73,17 @@ pub fn fly(
     mission: &Mission,
     settings: &FlightSettings,
     mut progress: impl FnMut(usize, usize, usize),
-) -> Result<Flight, FlightError> {
+) -> Result<Flight, PlanError> {
     let (route, horizon_settings, rehearsal) = if settings.rehearse {
         let choice = choose(mission, &settings.horizon, settings.max_steps)?;
         let chosen = &choice.chosen;
         (chosen.route.clone(), chosen.settings, Some(choice))
     } else {
-        let route = plan_route(mission).map_err(FlightError::Route)?;
+        let route = plan_route(mission).map_err(PlanError::Route)?;
         (route, settings.horizon, None)
     };
     let mut horizon =
-        Horizon::new(mission, route.clone(), horizon_settings).map_err(FlightError::Horizon)?;
+        Horizon::new(mission, route.clone(), horizon_settings).map_err(PlanError::Horizon)?;
     let d = mission.dynamics;
     let clock = StdClock::new();
     let mut state = mission.start;

@@ -271,6 +271,26 @@ impl core::fmt::Display for HorizonError {
 
 impl std::error::Error for HorizonError {}
 
+/// Why a mission cannot be flown: no route, or no rolling horizon for it.
+#[derive(Debug)]
+pub enum PlanError {
+    /// No route.
+    Route(RouteError),
+    /// The rolling horizon could not be built.
+    Horizon(HorizonError),
+}
+
+impl core::fmt::Display for PlanError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            PlanError::Route(e) => write!(f, "no route: {e}"),
+            PlanError::Horizon(e) => write!(f, "planner: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for PlanError {}
+
 /// Distance within which the aim counts a detour corner as reached, metres.
 const CORNER_REACHED_M: f64 = 1.0;
 

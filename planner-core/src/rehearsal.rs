@@ -28,9 +28,7 @@ use nalgebra::Vector3;
 
 use crate::bnb::Clock;
 use crate::dynamics::State;
-use crate::horizon::{
-    plan_route_priced, Horizon, HorizonError, HorizonSettings, Route, RouteError,
-};
+use crate::horizon::{plan_route_priced, Horizon, HorizonError, HorizonSettings, PlanError, Route};
 use crate::mission::Mission;
 use crate::reference::path_and_input_penalties;
 use crate::sequence::TravelModel;
@@ -110,26 +108,6 @@ impl Rehearsal {
     }
 }
 
-/// Why [`choose`] found nothing to fly.
-#[derive(Debug)]
-pub enum RehearsalError {
-    /// No route.
-    Route(RouteError),
-    /// The first candidate's rolling horizon could not be built.
-    Horizon(HorizonError),
-}
-
-impl core::fmt::Display for RehearsalError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            RehearsalError::Route(e) => write!(f, "no route: {e}"),
-            RehearsalError::Horizon(e) => write!(f, "planner: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for RehearsalError {}
-
 /// The candidate chosen, with every rehearsal flown.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Choice {
@@ -195,9 +173,9 @@ pub fn choose(
     mission: &Mission,
     settings: &HorizonSettings,
     max_steps: usize,
-) -> Result<Choice, RehearsalError> {
+) -> Result<Choice, PlanError> {
     let route = |pricing: Pricing| {
-        plan_route_priced(mission, pricing.model(mission)).map_err(RehearsalError::Route)
+        plan_route_priced(mission, pricing.model(mission)).map_err(PlanError::Route)
     };
     let candidate = |pricing: Pricing, route: &Route, look_ahead: usize| {
         let mut settings = *settings;
@@ -217,7 +195,7 @@ pub fn choose(
         alternates.push(candidate(Pricing::EndingAtRest, &at_rest, base_look_ahead));
         alternates.push(candidate(Pricing::EndingAtRest, &at_rest, more));
     }
-    let flown = rehearse(mission, &first, max_steps).map_err(RehearsalError::Horizon)?;
+    let flown = rehearse(mission, &first, max_steps).map_err(PlanError::Horizon)?;
     let mut rehearsals = vec![(first.pricing, base_look_ahead, flown)];
     let (mut chosen, mut chosen_index) = (first, 0);
     for c in alternates {
