@@ -19,8 +19,17 @@
 //! and then to the earlier candidate. The rehearsal flies the plan it chooses, so on the
 //! nominal model the chosen flight is the one rehearsed.
 //!
-//! It runs before the flight: each candidate costs one nominal flight (about a second for
-//! the one-face missions and ten for the paper's 36 cells, release build).
+//! In P2 the horizon is a constraint (G_3: the goal by `T`) and the weights trade only
+//! within it. A rolling horizon has no such constraint: its price of time
+//! ([`HorizonSettings::visit_step_cost`]) trades the goal's step against the objective. So
+//! when no candidate holds the goal by `T`, the candidates are rehearsed again with that
+//! price doubled, up to [`TIME_PRICE_ROUNDS`] rounds, and the best of every round is kept
+//! (paper-q09, `w = (1, 1)`: 101 steps at the default price, 98 at twice it, 90 at four
+//! times).
+//!
+//! It runs before the flight: each candidate costs one nominal flight (2-3 s per round for
+//! the one-face missions, 15-25 s for the paper's 36 cells, release build; `cargo bench
+//! --bench rehearsal`).
 
 use core::time::Duration;
 
@@ -115,9 +124,21 @@ pub struct Choice {
     pub chosen: Candidate,
     /// Its index in `rehearsals`.
     pub chosen_index: usize,
-    /// Each candidate rehearsed, with its pricing, look-ahead (targets per window) and
-    /// what it flew, in the order rehearsed.
-    pub rehearsals: Vec<(Pricing, usize, Rehearsal)>,
+    /// Each candidate rehearsed, in the order rehearsed.
+    pub rehearsals: Vec<Rehearsed>,
+}
+
+/// One candidate's rehearsal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rehearsed {
+    /// How its order was priced.
+    pub pricing: Pricing,
+    /// Targets per window.
+    pub look_ahead: usize,
+    /// Its price of time, [`HorizonSettings::visit_step_cost`].
+    pub time_price: f64,
+    /// What it flew.
+    pub rehearsal: Rehearsal,
 }
 
 /// Flies `candidate` on the nominal model from the start of `mission`, for at most
@@ -165,10 +186,15 @@ pub fn rehearse(
     })
 }
 
+/// Rounds of rehearsal at most, each at twice the last one's price of time: the last at 8
+/// times the settings' `visit_step_cost`.
+pub const TIME_PRICE_ROUNDS: u32 = 4;
+
 /// The candidates of `mission` (see the module docs), each rehearsed for at most
 /// `max_steps` periods, and the one that flew best. The first candidate (the sustained
-/// order at the settings' look-ahead) is what an unrehearsed flight would fly: its errors are
-/// returned; a later candidate whose rolling horizon cannot be built is left out.
+/// order at the settings' look-ahead and price of time) is what an unrehearsed flight would
+/// fly: its errors are returned; a later candidate whose rolling horizon cannot be built is
+/// left out.
 pub fn choose(
     mission: &Mission,
     settings: &HorizonSettings,
@@ -177,34 +203,52 @@ pub fn choose(
     let route = |pricing: Pricing| {
         plan_route_priced(mission, pricing.model(mission)).map_err(PlanError::Route)
     };
-    let candidate = |pricing: Pricing, route: &Route, look_ahead: usize| {
+    let sustained = route(Pricing::Sustained)?;
+    let at_rest = route(Pricing::EndingAtRest)?;
+    let (base, more) = (settings.window.targets, settings.window.targets + 1);
+    let mut shapes = vec![(Pricing::Sustained, &sustained, base)];
+    shapes.push((Pricing::Sustained, &sustained, more));
+    if at_rest.targets != sustained.targets {
+        shapes.push((Pricing::EndingAtRest, &at_rest, base));
+        shapes.push((Pricing::EndingAtRest, &at_rest, more));
+    }
+    let candidate = |(pricing, route, look_ahead): (Pricing, &Route, usize), round: u32| {
         let mut settings = *settings;
         settings.window.targets = look_ahead;
+        settings.visit_step_cost *= f64::from(1u32 << round);
         Candidate {
             pricing,
             route: route.clone(),
             settings,
         }
     };
-    let (base_look_ahead, more) = (settings.window.targets, settings.window.targets + 1);
-    let sustained = route(Pricing::Sustained)?;
-    let at_rest = route(Pricing::EndingAtRest)?;
-    let first = candidate(Pricing::Sustained, &sustained, base_look_ahead);
-    let mut alternates = vec![candidate(Pricing::Sustained, &sustained, more)];
-    if at_rest.targets != sustained.targets {
-        alternates.push(candidate(Pricing::EndingAtRest, &at_rest, base_look_ahead));
-        alternates.push(candidate(Pricing::EndingAtRest, &at_rest, more));
-    }
+    let rehearsed = |c: &Candidate, rehearsal: Rehearsal| Rehearsed {
+        pricing: c.pricing,
+        look_ahead: c.settings.window.targets,
+        time_price: c.settings.visit_step_cost,
+        rehearsal,
+    };
+    let first = candidate(shapes[0], 0);
     let flown = rehearse(mission, &first, max_steps).map_err(PlanError::Horizon)?;
-    let mut rehearsals = vec![(first.pricing, base_look_ahead, flown)];
+    let mut rehearsals = vec![rehearsed(&first, flown)];
     let (mut chosen, mut chosen_index) = (first, 0);
-    for c in alternates {
-        let Ok(r) = rehearse(mission, &c, max_steps) else {
-            continue;
-        };
-        rehearsals.push((c.pricing, c.settings.window.targets, r));
-        if r.beats(&rehearsals[chosen_index].2) {
-            (chosen, chosen_index) = (c, rehearsals.len() - 1);
+    let by_deadline = |r: &Rehearsal| {
+        r.goal_step
+            .is_some_and(|s| s <= usize::from(mission.horizon_steps))
+    };
+    for round in 0..TIME_PRICE_ROUNDS {
+        if round > 0 && by_deadline(&rehearsals[chosen_index].rehearsal) {
+            break;
+        }
+        for &shape in shapes.iter().skip(usize::from(round == 0)) {
+            let c = candidate(shape, round);
+            let Ok(r) = rehearse(mission, &c, max_steps) else {
+                continue;
+            };
+            rehearsals.push(rehearsed(&c, r));
+            if r.beats(&rehearsals[chosen_index].rehearsal) {
+                (chosen, chosen_index) = (c, rehearsals.len() - 1);
+            }
         }
     }
     Ok(Choice {

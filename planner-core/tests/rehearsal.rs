@@ -6,7 +6,7 @@ use core::time::Duration;
 use planner_core::bnb::StdClock;
 use planner_core::horizon::{plan_route_priced, Horizon, HorizonSettings};
 use planner_core::mission::Mission;
-use planner_core::rehearsal::{choose, rehearse, Pricing};
+use planner_core::rehearsal::{choose, rehearse, Pricing, Rehearsal, Rehearsed, TIME_PRICE_ROUNDS};
 
 fn mission(name: &str) -> Mission {
     Mission::load(format!(
@@ -32,14 +32,23 @@ fn the_candidate_kept_is_the_best_rehearsed_and_flies_as_rehearsed() {
     let choice = choose(&m, &settings(), max_steps).unwrap();
     // Two orders (the models disagree on this face), each at two look-aheads.
     assert_eq!(choice.rehearsals.len(), 4);
-    let key =
-        |r: &planner_core::rehearsal::Rehearsal| (r.goal_step.unwrap_or(usize::MAX), r.objective);
-    let (pricing, look_ahead, kept) = choice.rehearsals[choice.chosen_index];
-    assert_eq!(pricing, choice.chosen.pricing);
-    assert_eq!(look_ahead, choice.chosen.settings.window.targets);
-    for (_, _, other) in &choice.rehearsals {
-        assert!(key(&kept) <= key(other), "{kept:?} kept over {other:?}");
+    let key = |r: &Rehearsal| (r.goal_step.unwrap_or(usize::MAX), r.objective);
+    let chosen = choice.rehearsals[choice.chosen_index];
+    let kept = chosen.rehearsal;
+    assert_eq!(chosen.pricing, choice.chosen.pricing);
+    assert_eq!(chosen.look_ahead, choice.chosen.settings.window.targets);
+    for other in &choice.rehearsals {
+        assert!(
+            key(&kept) <= key(&other.rehearsal),
+            "{kept:?} kept over {other:?}"
+        );
     }
+    // Within T at the settings' price of time: no second round.
+    assert!(kept.goal_step.unwrap() <= usize::from(m.horizon_steps));
+    assert!(choice
+        .rehearsals
+        .iter()
+        .all(|r| r.time_price == settings().visit_step_cost));
     assert_eq!(kept.visited, choice.chosen.route.targets.len());
     // Deterministic: rehearsed again, the same flight.
     assert_eq!(rehearse(&m, &choice.chosen, max_steps).unwrap(), kept);
@@ -96,9 +105,41 @@ fn a_flight_too_short_for_the_search_is_rehearsed_without_a_goal_step() {
     assert!(choice
         .rehearsals
         .iter()
-        .all(|(_, _, r)| r.goal_step.is_none()));
+        .all(|r| r.rehearsal.goal_step.is_none()));
     assert!(choice
         .rehearsals
         .iter()
-        .all(|(_, _, r)| r.objective.is_finite()));
+        .all(|r| r.rehearsal.objective.is_finite()));
+    // Every round rehearsed, each at twice the last one's price of time.
+    assert_eq!(choice.rehearsals.len(), 4 * TIME_PRICE_ROUNDS as usize);
+    for (k, round) in choice.rehearsals.chunks(4).enumerate() {
+        let price = settings().visit_step_cost * f64::from(1u32 << k);
+        assert!(round.iter().all(|r| r.time_price == price), "{round:?}");
+    }
+}
+
+#[test]
+fn a_mission_missed_by_t_is_rehearsed_again_at_a_higher_price_of_time() {
+    // paper-face-front with T = 30: at the default price the best candidate needs 32 steps.
+    let mut spec = mission("paper-face-front").spec().clone();
+    spec.horizon_steps = 30;
+    let m = Mission::new(spec).unwrap();
+    let choice = choose(&m, &settings(), 70).unwrap();
+    let misses_t = |rs: &[Rehearsed]| rs.iter().all(|r| r.rehearsal.goal_step.unwrap() > 30);
+    assert!(misses_t(&choice.rehearsals[..4]));
+    assert!(choice.rehearsals.len() > 4, "no second round");
+    // A round follows only one whose best so far missed T.
+    let rounds = choice.rehearsals.len().div_ceil(4);
+    for k in 1..rounds {
+        assert!(
+            misses_t(&choice.rehearsals[..4 * k]),
+            "round {k} after T was met"
+        );
+    }
+    // The best of every round is kept.
+    let kept = choice.rehearsals[choice.chosen_index];
+    for r in &choice.rehearsals {
+        assert!(!r.rehearsal.beats(&kept.rehearsal), "{r:?} beats {kept:?}");
+    }
+    assert_eq!(kept.time_price, choice.chosen.settings.visit_step_cost);
 }
