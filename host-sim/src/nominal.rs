@@ -190,6 +190,8 @@ pub struct RehearsedCandidate {
     pub order: &'static str,
     /// Targets per window.
     pub look_ahead: usize,
+    /// The price of one step of time, in units of the objective.
+    pub time_price: f64,
     /// Step from which it held the goal with every target visited, if it did.
     pub goal_step: Option<usize>,
     /// `w1 PEP + w2 IFP` over the horizon.
@@ -202,11 +204,12 @@ impl RehearsalFigures {
         let candidates: Vec<RehearsedCandidate> = choice
             .rehearsals
             .iter()
-            .map(|(pricing, look_ahead, r)| RehearsedCandidate {
-                order: pricing.name(),
-                look_ahead: *look_ahead,
-                goal_step: r.goal_step,
-                objective: r.objective,
+            .map(|r| RehearsedCandidate {
+                order: r.pricing.name(),
+                look_ahead: r.look_ahead,
+                time_price: r.time_price,
+                goal_step: r.rehearsal.goal_step,
+                objective: r.rehearsal.objective,
             })
             .collect();
         Self {
@@ -457,9 +460,11 @@ impl Report {
         );
         if let Some(r) = &self.rehearsal {
             text.push_str(&format!(
-                "  rehearsal: flew the {} order with {} targets ahead, best of {} candidates\n",
+                "  rehearsal: flew the {} order with {} targets ahead at {} per step of time, \
+                 best of {} candidates\n",
                 r.chosen.order,
                 r.chosen.look_ahead,
+                r.chosen.time_price,
                 r.candidates.len()
             ));
         }

@@ -64,8 +64,8 @@ fn a_goal_no_path_reaches_in_time_ends_with_a_verdict_not_a_hang() {
 }
 
 // The paper's experiments (sec 6.2), each flown by `host-sim plan` and asserted on the
-// judge's verdict. A node limit, not the clock, bounds each window, so a flight is the same
-// on any machine. Mission time against the paper's `T` is reported in docs/results.md.
+// judge's verdict, the goal by the paper's `T` included. A node limit, not the clock, bounds
+// each window, so a flight is the same on any machine (docs/results.md has the figures).
 const DETERMINISTIC: &[&str] = &["--max-nodes", "2000", "--budget-ms", "60000"];
 
 /// Flies a paper mission; returns the report and the judged trajectory.
@@ -77,7 +77,8 @@ fn experiment(name: &str) -> (serde_json::Value, Trajectory) {
     (report, trajectory)
 }
 
-/// Every face searched at `p_d >= q`, no collision, in the goal to the end.
+/// Every face searched at `p_d >= q`, no collision, in the goal by the mission's `T` and to
+/// the end.
 fn assert_searched_safely_and_home(report: &serde_json::Value, q: f64) {
     let v = &report["verdict"];
     assert_eq!(v["all_faces_searched"], true, "{v}");
@@ -86,6 +87,7 @@ fn assert_searched_safely_and_home(report: &serde_json::Value, q: f64) {
     assert_eq!(v["bounds"]["input_violations"], 0, "{v}");
     assert_eq!(v["bounds"]["velocity_violations"], 0, "{v}");
     assert!(v["goal"]["held_from_step"].is_u64(), "{v}");
+    assert_eq!(v["goal"]["held_by_deadline"], true, "{v}");
     assert_eq!(report["cubes_visited"], report["cubes_total"]);
 }
 
@@ -99,8 +101,9 @@ fn zone(report: &serde_json::Value) -> (u64, u64, f64) {
 }
 
 #[test]
-fn q09_on_four_faces_flies_zone_1_and_searches_all_36_cells() {
+fn q09_on_four_faces_flies_zone_1_and_searches_all_36_cells_within_90_steps() {
     let (report, _) = experiment("paper-q09");
+    assert_eq!(report["verdict"]["goal"]["latest_step"], 90);
     assert_eq!(zone(&report).0, 1);
     assert_eq!(zone(&report).1, 36);
     assert_searched_safely_and_home(&report, 0.9);
@@ -139,7 +142,6 @@ fn one_face_is_searched_from_the_front_from_above_and_from_the_side_within_35_st
         assert_searched_safely_and_home(&report, 0.9);
         let goal = &report["verdict"]["goal"];
         assert_eq!(goal["latest_step"], 35, "{name}: {goal}");
-        assert_eq!(goal["held_by_deadline"], true, "{name}: {goal}");
         // The rehearsal kept the flight it flew: on the nominal model, with the windows
         // bounded by nodes, the judge sees the goal held from the step it rehearsed.
         let rehearsal = &report["rehearsal"];
