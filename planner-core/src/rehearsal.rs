@@ -5,7 +5,7 @@
 //! estimate prices each leg alone, so it cannot see what a leg's end velocity costs the next
 //! one. On the paper's one-face missions that is most of the gap to Program P2: the sustained
 //! model sinks as fast as it flies level, so it orders the rows "middle, top, then down",
-//! and a vehicle that sinks at 15 m/s takes nine seconds to stop for the next row. The model
+//! and a vehicle that sinks at 15 m/s takes eight steps to stop for the next row. The model
 //! whose legs end at rest ([`TravelModel::ending_at_rest`]) climbs the rows as a snake and
 //! sinks once, into the goal. Which of the two flies faster depends on the mission (on
 //! paper-face-side the sustained order does), so each is flown.
@@ -19,13 +19,13 @@
 //! and then to the earlier candidate. The rehearsal flies the plan it chooses, so on the
 //! nominal model the chosen flight is the one rehearsed.
 //!
-//! In P2 the horizon is a constraint (G_3: the goal by `T`) and the weights trade only
-//! within it. A rolling horizon has no such constraint: its price of time
-//! ([`HorizonSettings::visit_step_cost`]) trades the goal's step against the objective. So
-//! when no candidate holds the goal by `T`, the candidates are rehearsed again with that
-//! price doubled, up to [`TIME_PRICE_ROUNDS`] rounds, and the best of every round is kept
-//! (paper-q09, `w = (1, 1)`: 101 steps at the default price, 98 at twice it, 90 at four
-//! times).
+//! In P2 the goal's step is a constraint (G_3: in the goal within its window `[tau, T]`)
+//! and the weights trade only within it. A rolling horizon has no such constraint: its price
+//! of time ([`HorizonSettings::visit_step_cost`]) trades the goal's step against the
+//! objective. So when no candidate holds the goal by `T`, the candidates are rehearsed again
+//! with that price doubled, up to [`TIME_PRICE_ROUNDS`] rounds, and the best of every round
+//! is kept (paper-q09, `w = (1, 1)`: 101 steps at the default price, 98 at twice it, 90 at
+//! four times).
 //!
 //! It runs before the flight: each candidate costs one nominal flight (2-3 s per round for
 //! the one-face missions, 15-25 s for the paper's 36 cells, release build; `cargo bench
@@ -232,9 +232,10 @@ pub fn choose(
     let flown = rehearse(mission, &first, max_steps).map_err(PlanError::Horizon)?;
     let mut rehearsals = vec![rehearsed(&first, flown)];
     let (mut chosen, mut chosen_index) = (first, 0);
+    // G_3: the goal by the latest step of its window.
     let by_deadline = |r: &Rehearsal| {
         r.goal_step
-            .is_some_and(|s| s <= usize::from(mission.horizon_steps))
+            .is_some_and(|s| s <= usize::from(mission.goal.latest_step))
     };
     for round in 0..TIME_PRICE_ROUNDS {
         if round > 0 && by_deadline(&rehearsals[chosen_index].rehearsal) {
