@@ -239,6 +239,7 @@ impl TravelModel {
         let mut lag_neg = Vector3::zeros();
         let mut stop_pos = Vector3::zeros();
         let mut stop_neg = Vector3::zeros();
+        let (m, eta, dt) = (dynamics.mass_kg, dynamics.drag, dynamics.dt_s);
         for i in 0..3 {
             let (up_n, down_n) = (
                 dynamics.input_n.max[i] - g[i],
@@ -249,8 +250,6 @@ impl TravelModel {
             lag_pos[i] = lag(pos[i], up_n);
             lag_neg[i] = lag(neg[i], down_n);
             // A motion along + is braked by the force that drives one along -, and back.
-            let m = dynamics.mass_kg;
-            let (eta, dt) = (dynamics.drag, dynamics.dt_s);
             stop_pos[i] = stop_lag_s(pos[i], down_n / m, eta, dt);
             stop_neg[i] = stop_lag_s(neg[i], up_n / m, eta, dt);
         }
@@ -779,19 +778,21 @@ impl<'a> SequenceProblem<'a> {
     /// Time of the leg between two stops, seconds ([`TravelModel::leg_time_s`]); infinite
     /// for a leg into the start, out of the goal, or with an unknown target.
     pub fn leg_time_s(&self, from: Stop, to: Stop) -> f64 {
-        match self.stop_point(from) {
-            Some(a) => self.time_from_s(&a, to),
+        match self.ends(from, to) {
+            Some((a, b)) => self.model.leg_time_s(&a, &b, &self.airspace),
             None => f64::INFINITY,
         }
     }
 
-    /// Where a leg out of `from` starts; `None` out of the goal or an unknown target.
-    fn stop_point(&self, from: Stop) -> Option<Point> {
-        match from {
-            Stop::Start => Some(self.start),
-            Stop::Target(id) => self.target_point(id),
-            Stop::Goal => None,
-        }
+    /// Where a leg between two stops starts and ends; `None` out of the goal, into the start
+    /// or with an unknown target.
+    fn ends(&self, from: Stop, to: Stop) -> Option<(Point, Point)> {
+        let a = match from {
+            Stop::Start => self.start,
+            Stop::Target(id) => self.target_point(id)?,
+            Stop::Goal => return None,
+        };
+        Some((a, self.point_from(&a, to)?))
     }
 
     fn time_from_s(&self, a: &Point, to: Stop) -> f64 {
@@ -814,10 +815,7 @@ impl<'a> SequenceProblem<'a> {
     /// its straight length, so that of two orders equally fast the shorter wins; infinite
     /// where [`SequenceProblem::leg_time_s`] is.
     pub fn leg_cost(&self, from: Stop, to: Stop) -> f64 {
-        let ends = self
-            .stop_point(from)
-            .and_then(|a| Some((a, self.point_from(&a, to)?)));
-        match ends {
+        match self.ends(from, to) {
             Some((a, b)) => {
                 self.model.leg_time_s(&a, &b, &self.airspace) + TIE_BREAK_S_PER_M * (b - a).norm()
             }
