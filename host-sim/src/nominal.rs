@@ -11,7 +11,7 @@ use planner_core::horizon::{
     look_direction, plan_route, Horizon, HorizonSettings, PlanError, PlanSource, Route, StepReport,
 };
 use planner_core::mission::Mission;
-use planner_core::rehearsal::{choose, Choice};
+use planner_core::rehearsal::{choose, Choice, AT_REST_MPS};
 use serde::Serialize;
 
 use crate::judge::{judge, Verdict};
@@ -120,9 +120,7 @@ pub fn fly(
         });
         periods.push(report);
         progress(k, horizon.visited(), horizon.route().targets.len());
-        let done = horizon.is_searched()
-            && mission.goal.region.contains_closed(&state.position_m)
-            && state.velocity_mps.norm() < 1e-3;
+        let done = horizon.holds_goal(&state) && state.velocity_mps.norm() < AT_REST_MPS;
         if done || k == settings.max_steps {
             break;
         }

@@ -190,8 +190,6 @@ impl Flight {
 
     /// True when the mission is done at `state`: every target visited, in the goal, slow.
     pub fn is_done(&self, state: &State) -> bool {
-        self.horizon.is_searched()
-            && self.mission.goal.region.contains_closed(&state.position_m)
-            && state.velocity_mps.norm() < ARRIVED_SPEED_MPS
+        self.horizon.holds_goal(state) && state.velocity_mps.norm() < ARRIVED_SPEED_MPS
     }
 }

@@ -396,6 +396,12 @@ impl Horizon {
         self.visited.iter().all(|&v| v)
     }
 
+    /// True when every target has been visited and `state` is in the goal region: the
+    /// mission is over once the vehicle comes to rest there.
+    pub fn holds_goal(&self, state: &State) -> bool {
+        self.is_searched() && self.goal.contains_closed(&state.position_m)
+    }
+
     /// The plan of the last period (states from the measured one).
     pub fn plan(&self) -> &WindowPlan {
         &self.plan

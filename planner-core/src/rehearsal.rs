@@ -42,6 +42,10 @@ use crate::mission::Mission;
 use crate::reference::path_and_input_penalties;
 use crate::sequence::TravelModel;
 
+/// Speed below which a nominal flight that holds the goal has come to rest, and ends,
+/// metres per second.
+pub const AT_REST_MPS: f64 = 1e-3;
+
 /// A [`Clock`] that never moves: a search on it ends by its node limit only.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct FrozenClock;
@@ -159,10 +163,9 @@ pub fn rehearse(
     let budget = Duration::from_secs(1);
     for k in 0..=max_steps {
         let (u, _) = horizon.step(&state, &FrozenClock, budget);
-        let held = horizon.is_searched() && mission.goal.region.contains_closed(&state.position_m);
-        if !held {
+        if !horizon.holds_goal(&state) {
             outside_until = k + 1;
-        } else if state.velocity_mps.norm() < 1e-3 {
+        } else if state.velocity_mps.norm() < AT_REST_MPS {
             goal_step = Some(outside_until);
             break;
         }
