@@ -11,8 +11,11 @@
 //! - **Failsafe**: with no valid setpoint released for [`FAILSAFE_AFTER_S`] of FC time, the
 //!   FC holds the position it is at (brake and hover) and sets `FAILSAFE_HOLD` until a valid
 //!   setpoint arrives. Before the first setpoint the vehicle hovers where it is.
-//! - A setpoint's camera trigger takes a picture along its `camera_axis` at the vehicle's
-//!   true position at the tick the setpoint is first flown.
+//! - **Camera**: a setpoint whose `camera_shot` number is above the pictures taken so far
+//!   takes that picture along its `camera_axis`, at the vehicle's true position at the tick
+//!   it is released, even when a newer setpoint released at the same tick is the one flown;
+//!   the state acknowledges it (`shots_taken`). Onboard repeats a number until then, and
+//!   sends the next only after it, so one tick never releases two new numbers.
 
 use std::collections::VecDeque;
 
@@ -50,7 +53,7 @@ pub struct FlightController {
     latency_s: f64,
     pending: VecDeque<(f64, Setpoint)>,
     active: Option<Setpoint>,
-    shot_taken_for: Option<u64>,
+    shots_taken: u32,
     last_valid_s: f64,
     failsafe_at: Option<Vector3<f64>>,
 }
@@ -66,7 +69,7 @@ impl FlightController {
             latency_s,
             pending: VecDeque::new(),
             active: None,
-            shot_taken_for: None,
+            shots_taken: 0,
             last_valid_s: 0.0,
             failsafe_at: None,
         }
@@ -115,6 +118,11 @@ impl FlightController {
         StateFlags(bits)
     }
 
+    /// The number of the newest picture taken (0 before the first), for the state.
+    pub fn shots_taken(&self) -> u32 {
+        self.shots_taken
+    }
+
     /// The setpoint in force, if any.
     pub fn active(&self) -> Option<&Setpoint> {
         self.active.as_ref()
@@ -123,11 +131,18 @@ impl FlightController {
     /// One tick at FC time `t_s`: releases due setpoints, decides the failsafe, computes the
     /// force, records the sample (the state at `t_s`) and moves the vehicle on by `h_s`.
     pub fn tick(&mut self, t_s: f64, h_s: f64) -> Sample {
+        let mut camera = None;
         while let Some(&(release, sp)) = self.pending.front() {
             if release > t_s + 1e-12 {
                 break;
             }
             self.pending.pop_front();
+            if sp.camera_shot > self.shots_taken {
+                self.shots_taken = sp.camera_shot;
+                camera = Some(CameraShot {
+                    optical_axis: sp.camera_axis,
+                });
+            }
             self.active = Some(sp);
             self.last_valid_s = release;
             self.failsafe_at = None;
@@ -137,13 +152,9 @@ impl FlightController {
             self.failsafe_at = Some(x.position_m);
         }
         let model = &self.controller.model;
-        let (target, heading, camera) = match (self.failsafe_at, self.active) {
-            (Some(hold), _) => (Target::hold(model, hold), self.vehicle.heading_rad, None),
-            (None, None) => (
-                Target::hold(model, x.position_m),
-                self.vehicle.heading_rad,
-                None,
-            ),
+        let (target, heading) = match (self.failsafe_at, self.active) {
+            (Some(hold), _) => (Target::hold(model, hold), self.vehicle.heading_rad),
+            (None, None) => (Target::hold(model, x.position_m), self.vehicle.heading_rad),
             (None, Some(sp)) => {
                 let target = match sp.mode() {
                     Ok(SetpointMode::Track) => {
@@ -157,14 +168,7 @@ impl FlightController {
                     }
                     _ => Target::hold(model, Vector3::from(sp.position_m)),
                 };
-                let camera = (sp.camera_trigger == 1 && self.shot_taken_for != Some(sp.sequence))
-                    .then(|| {
-                        self.shot_taken_for = Some(sp.sequence);
-                        CameraShot {
-                            optical_axis: sp.camera_axis,
-                        }
-                    });
-                (target, sp.heading_rad, camera)
+                (target, sp.heading_rad)
             }
         };
         let u = self.controller.force(&target, &x, h_s);
@@ -190,7 +194,7 @@ mod tests {
         Setpoint {
             version: CONTRACT_VERSION,
             mode: SetpointMode::Track.into(),
-            camera_trigger: 0,
+            camera_shot: 0,
             sequence,
             state_sequence: sequence,
             time_s: t,
@@ -256,7 +260,7 @@ mod tests {
     }
 
     #[test]
-    fn bad_setpoints_are_refused_and_the_camera_fires_once_per_setpoint() {
+    fn bad_setpoints_are_refused() {
         let d = Dynamics::paper_evaluation();
         let mut fc = FlightController::new(
             d,
@@ -272,15 +276,50 @@ mod tests {
         bad.mode = 0;
         bad.version = CONTRACT_VERSION + 1;
         assert_eq!(fc.receive(bad, 0.0), Err(Refused::Version));
-        let mut shot = track(2, 0.0, [1.0, 2.0, 3.0], [0.0; 3], d.hover_input_n().into());
-        shot.camera_trigger = 1;
-        fc.receive(shot, 0.0).unwrap();
-        // Latency 0.1 s: not flown before then.
-        assert!(fc.tick(0.0, 0.02).camera.is_none());
+        assert!(fc.tick(0.2, 0.02).camera.is_none());
         assert!(fc.active().is_none());
-        let shots = (1..20)
-            .filter(|&k| fc.tick(k as f64 * 0.02, 0.02).camera.is_some())
-            .count();
-        assert_eq!(shots, 1);
+    }
+
+    /// Ticks from `from` for `n` ticks of 20 ms; the pictures taken, with their ticks.
+    fn pictures(fc: &mut FlightController, from: usize, n: usize) -> Vec<(usize, [f64; 3])> {
+        (from..from + n)
+            .filter_map(|k| {
+                let s = fc.tick(k as f64 * 0.02, 0.02);
+                s.camera.map(|c| (k, c.optical_axis))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn each_picture_number_is_taken_once_at_its_release_even_when_superseded() {
+        let d = Dynamics::paper_evaluation();
+        let hover: [f64; 3] = d.hover_input_n().into();
+        let mut fc = FlightController::new(
+            d,
+            State::at_rest(Vector3::new(1.0, 2.0, 3.0)),
+            Vector3::zeros(),
+            0.1,
+        );
+        let with_shot = |sequence, number, axis| {
+            let mut sp = track(sequence, 0.0, [1.0, 2.0, 3.0], [0.0; 3], hover);
+            sp.camera_shot = number;
+            sp.camera_axis = axis;
+            sp
+        };
+        // Picture 1 rides on two setpoints (a repeat), and a plain setpoint comes right
+        // after them: all three are released at the same tick, 0.1 s later.
+        fc.receive(with_shot(1, 1, [0.0, 1.0, 0.0]), 0.0).unwrap();
+        fc.receive(with_shot(2, 1, [0.0, 1.0, 0.0]), 0.0).unwrap();
+        fc.receive(track(3, 0.0, [1.0, 2.0, 3.0], [0.0; 3], hover), 0.0)
+            .unwrap();
+        assert_eq!(fc.shots_taken(), 0);
+        assert_eq!(pictures(&mut fc, 0, 20), [(5, [0.0, 1.0, 0.0])]);
+        assert_eq!(fc.active().unwrap().sequence, 3, "the newest is flown");
+        assert_eq!(fc.shots_taken(), 1);
+        // A repeat after the acknowledgement takes nothing; the next number does.
+        fc.receive(with_shot(4, 1, [0.0, 1.0, 0.0]), 0.4).unwrap();
+        fc.receive(with_shot(5, 2, [-1.0, 0.0, 0.0]), 0.5).unwrap();
+        assert_eq!(pictures(&mut fc, 20, 20), [(30, [-1.0, 0.0, 0.0])]);
+        assert_eq!(fc.shots_taken(), 2);
     }
 }

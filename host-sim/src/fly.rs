@@ -569,6 +569,7 @@ fn fly_in(
                     velocity_mps: (x.velocity_mps + dv).into(),
                     heading_rad: fc.vehicle.heading_rad,
                     flags: fc.flags(lock_step),
+                    shots_taken: fc.shots_taken(),
                 };
                 sequence += 1;
                 state_pub.send_copy(state).map_err(err("state send"))?;

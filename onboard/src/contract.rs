@@ -17,7 +17,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// The version of this contract; bumped on any change to a type below.
-pub const CONTRACT_VERSION: u16 = 1;
+pub const CONTRACT_VERSION: u16 = 2;
 
 /// A message from a peer built on another contract version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -114,7 +114,7 @@ impl StateFlags {
 /// The vehicle's state, published by the flight controller (50 Hz in host-sim).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::VehicleState/1")]
+#[type_name("searchplan::VehicleState/2")]
 pub struct VehicleState {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
@@ -130,6 +130,9 @@ pub struct VehicleState {
     pub heading_rad: f64,
     /// [`StateFlags`].
     pub flags: StateFlags,
+    /// The number of the newest picture the camera took, 0 before the first: the
+    /// acknowledgement of [`Setpoint::camera_shot`].
+    pub shots_taken: u32,
 }
 
 wire_enum! {
@@ -147,14 +150,18 @@ wire_enum! {
 /// A setpoint, streamed by onboard (20 Hz by default; in lock-step, one per state).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::Setpoint/1")]
+#[type_name("searchplan::Setpoint/2")]
 pub struct Setpoint {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
     /// [`SetpointMode`] code.
     pub mode: u8,
-    /// 1 when the camera is to take a picture now, along `camera_axis`.
-    pub camera_trigger: u8,
+    /// The number of the picture the camera is to take, along `camera_axis`; 0 for none.
+    /// Onboard numbers its pictures 1, 2, ... and repeats a number on every setpoint until
+    /// [`VehicleState::shots_taken`] reaches it, so that a picture survives lost setpoints;
+    /// the next number goes out only after that. The flight controller takes a picture
+    /// for each number once, at the first setpoint it flies that carries it.
+    pub camera_shot: u32,
     /// Counts up by one per setpoint.
     pub sequence: u64,
     /// The sequence of the newest state onboard had when it sent this.

@@ -1,5 +1,5 @@
 //! One mission being flown: its rolling horizon, the plan's instant on the flight
-//! controller's clock, when the next period is due, and what the camera is to do.
+//! controller's clock, when the next period is due, and where the vehicle looks.
 
 use core::time::Duration;
 
@@ -7,7 +7,7 @@ use planner_core::bnb::Clock;
 use planner_core::dynamics::State;
 use planner_core::geometry::FaceDir;
 use planner_core::horizon::{
-    look_direction, plan_route, Horizon, HorizonSettings, PlanSource, StepReport,
+    look_direction, plan_route, Horizon, HorizonSettings, PlanSource, StepReport, Trigger,
 };
 use planner_core::mission::{Mission, StartSpec};
 use planner_core::window::WindowPlan;
@@ -29,8 +29,6 @@ pub struct Flight {
     /// FC time from which the next period is due.
     next_period_s: f64,
     heading_rad: f64,
-    /// The face of a trigger not yet sent with a setpoint.
-    camera: Option<FaceDir>,
 }
 
 /// The yaw that looks at `face`, when the look direction is not vertical.
@@ -73,7 +71,6 @@ impl Flight {
             plan_time_s: None,
             next_period_s: f64::NEG_INFINITY,
             heading_rad: 0.0,
-            camera: None,
         })
     }
 
@@ -108,20 +105,14 @@ impl Flight {
             _ => Some(time_s),
         };
         self.next_period_s = ((time_s / dt + PERIOD_SLACK).floor() + 1.0) * dt;
-        self.note_triggers();
         report
     }
 
-    /// A state between periods: marks the targets it is in as visited.
-    pub fn observe(&mut self, state: &State) {
-        self.horizon.observe(state);
-        self.note_triggers();
-    }
-
-    fn note_triggers(&mut self) {
-        if let Some(t) = self.horizon.triggers().first() {
-            self.camera = Some(t.face);
-        }
+    /// A state: marks the targets it is in as visited and returns their triggers. Onboard
+    /// observes every state, the period's too, before it plans: the picture is owed from
+    /// the state that reached the target, and [`Flight::period`] then finds nothing new.
+    pub fn observe(&mut self, state: &State) -> &[Trigger] {
+        self.horizon.observe(state)
     }
 
     /// The plan at FC time `time_s`; `None` before the first period.
@@ -145,32 +136,29 @@ impl Flight {
         self.plan_time_s
     }
 
-    /// The yaw toward the face of `camera`, else toward the face of the next target; `None`
-    /// when that face is horizontal or none is left.
-    fn yaw_for(&self, camera: Option<FaceDir>) -> Option<f64> {
+    /// The yaw toward `shooting` (the face of the picture owed), else toward the face of
+    /// the next target; `None` when that face is horizontal or none is left.
+    fn yaw_for(&self, shooting: Option<FaceDir>) -> Option<f64> {
         let next = self
             .horizon
             .route()
             .targets
             .get(self.horizon.visited())
             .map(|t| t.face);
-        camera.or(next).and_then(yaw_toward)
+        shooting.or(next).and_then(yaw_toward)
     }
 
-    /// The heading [`Flight::aim`] would give now, without taking the trigger.
-    pub fn heading(&self) -> f64 {
-        self.yaw_for(self.camera).unwrap_or(self.heading_rad)
+    /// The heading [`Flight::aim`] would give now, without keeping it.
+    pub fn heading(&self, shooting: Option<FaceDir>) -> f64 {
+        self.yaw_for(shooting).unwrap_or(self.heading_rad)
     }
 
-    /// Where the next setpoint looks: the yaw toward the face of a trigger not yet sent,
-    /// else toward the face of the next target (unchanged when that face is horizontal or
-    /// none is left), and the trigger's look direction. Taking a trigger clears it.
-    pub fn aim(&mut self) -> (f64, Option<[f64; 3]>) {
-        let camera = self.camera.take();
-        if let Some(yaw) = self.yaw_for(camera) {
-            self.heading_rad = yaw;
-        }
-        (self.heading_rad, camera.map(|f| look_direction(f).into()))
+    /// The heading of the next setpoint, kept: the yaw toward `shooting`, the face of the
+    /// picture owed, else toward the face of the next target (unchanged when that face is
+    /// horizontal or none is left).
+    pub fn aim(&mut self, shooting: Option<FaceDir>) -> f64 {
+        self.heading_rad = self.heading(shooting);
+        self.heading_rad
     }
 
     /// Targets visited.

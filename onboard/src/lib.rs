@@ -7,7 +7,8 @@
 //! - [`safety`]: which states the planner may trust, and why it holds otherwise.
 //! - [`setpoint`]: setpoints interpolated from the plan of the last period.
 //! - [`streaming`]: the solver's clock that keeps the setpoints going during a solve.
-//! - [`flight`]: one mission being flown (route, horizon, periods, camera, heading).
+//! - [`flight`]: one mission being flown (route, horizon, periods, heading).
+//! - [`shutter`]: the pictures owed, carried on the setpoints until acknowledged.
 //! - [`pilot`]: what onboard does with each message: modes, holds, status, uploads.
 //! - [`runner`]: the iceoryx2 `WaitSet` loop around the pilot.
 
@@ -20,4 +21,5 @@ pub mod pilot;
 pub mod runner;
 pub mod safety;
 pub mod setpoint;
+pub mod shutter;
 pub mod streaming;

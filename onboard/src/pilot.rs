@@ -21,6 +21,7 @@ use crate::flight::Flight;
 use crate::log::log;
 use crate::safety::check_state;
 use crate::setpoint::{holding, setpoint};
+use crate::shutter::Shutter;
 use crate::streaming::{Frozen, StreamState, StreamingClock};
 
 /// The newest state received, good or not.
@@ -50,6 +51,8 @@ pub struct Pilot {
     /// A mission accepted but not flown yet: its route is planned from the first good state.
     pending: Option<Mission>,
     flight: Option<Flight>,
+    /// The pictures owed; kept across missions, since the flight controller's count is.
+    shutter: Shutter,
     seen: Option<Seen>,
     /// The newest state the planner could trust.
     last_good: Option<State>,
@@ -95,6 +98,7 @@ impl Pilot {
             ready_since: Duration::ZERO,
             pending: mission,
             flight: None,
+            shutter: Shutter::new(),
             seen: None,
             last_good: None,
             lock_step: false,
@@ -156,6 +160,7 @@ impl Pilot {
         let known_version = check_version(message.version).is_ok();
         if known_version {
             self.lock_step = message.flags.has(StateFlags::LOCK_STEP);
+            self.shutter.acknowledge(message.shots_taken);
         }
         // The FC time of a message is trusted only when its version is this one's and it is
         // finite; else the newest trusted time stands (a lock-step answer still echoes the
@@ -219,10 +224,17 @@ impl Pilot {
         if self.landed_at.is_some() {
             return;
         }
+        for trigger in flight.observe(state) {
+            if self.shutter.trigger(trigger.face).is_none() {
+                log!(
+                    "t={time_s:.1}s picture of target {} refused: {} pictures unacknowledged",
+                    trigger.target,
+                    self.shutter.queued()
+                );
+            }
+        }
         if flight.is_due(time_s) {
             self.period(time_s, state, stream);
-        } else {
-            flight.observe(state);
         }
         if let Some(flight) = &self.flight {
             if flight.is_done(state) {
@@ -245,12 +257,14 @@ impl Pilot {
         // The plan as it is before the solve (the horizon shifts its own first), for the
         // setpoints due during the solve: none in lock-step, none before the first plan.
         let plan_time_s = flight.copy_plan(&mut self.frozen_plan);
+        let owed = self.shutter.owed();
         let frozen = match (self.lock_step, plan_time_s, self.seen) {
             (false, Some(plan_time_s), Some(seen)) => Some(Frozen {
                 plan: &self.frozen_plan,
                 plan_time_s,
                 dynamics,
-                heading_rad: flight.heading(),
+                heading_rad: flight.heading(owed.map(|s| s.face)),
+                shot: owed,
                 state_time_s: seen.time_s,
                 state_wall: seen.wall,
                 state_sequence: seen.sequence,
@@ -357,11 +371,14 @@ impl Pilot {
                 self.flight.as_ref()?.plan_point(time_s)?,
             ),
         };
-        let (heading, camera) = self.flight.as_mut().map_or((0.0, None), Flight::aim);
+        let owed = self.shutter.owed();
+        let heading = self
+            .flight
+            .as_mut()
+            .map_or(0.0, |f| f.aim(owed.map(|s| s.face)));
         let mut out = setpoint(mode, time_s, &point, heading);
-        if let Some(axis) = camera {
-            out.camera_trigger = 1;
-            out.camera_axis = axis;
+        if let Some(shot) = owed {
+            shot.stamp(&mut out);
         }
         self.setpoints_sent += 1;
         self.last_setpoint_wall = self.clock.now();

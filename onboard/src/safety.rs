@@ -44,6 +44,7 @@ mod tests {
             velocity_mps: [1.0, 0.0, 0.0],
             heading_rad: 0.0,
             flags: StateFlags::default(),
+            shots_taken: 0,
         }
     }
 

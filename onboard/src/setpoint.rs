@@ -58,13 +58,13 @@ pub fn plan_at(plan: &WindowPlan, dynamics: &Dynamics, elapsed_s: f64) -> PlanPo
     }
 }
 
-/// A setpoint of `mode` for FC time `time_s`, with no sequence numbers and no camera trigger
-/// yet (the caller stamps those).
+/// A setpoint of `mode` for FC time `time_s`, with no sequence numbers and no picture yet
+/// (the caller stamps those).
 pub fn setpoint(mode: SetpointMode, time_s: f64, point: &PlanPoint, heading_rad: f64) -> Setpoint {
     Setpoint {
         version: CONTRACT_VERSION,
         mode: mode.into(),
-        camera_trigger: 0,
+        camera_shot: 0,
         sequence: 0,
         state_sequence: 0,
         time_s,

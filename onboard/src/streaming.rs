@@ -18,6 +18,7 @@ use planner_core::window::WindowPlan;
 
 use crate::contract::{Setpoint, SetpointMode};
 use crate::setpoint::{plan_at, setpoint};
+use crate::shutter::Shot;
 
 /// What the setpoints of a solve are made from.
 #[derive(Debug, Clone, Copy)]
@@ -30,6 +31,8 @@ pub struct Frozen<'a> {
     pub dynamics: Dynamics,
     /// The heading of the setpoints.
     pub heading_rad: f64,
+    /// The picture owed, which every setpoint carries until it is acknowledged.
+    pub shot: Option<Shot>,
     /// FC time of the newest state.
     pub state_time_s: f64,
     /// Wall time (of the inner clock) the newest state arrived.
@@ -100,6 +103,9 @@ impl<'a, C: Clock> StreamingClock<'a, C> {
         let time_s = frozen.state_time_s + now.saturating_sub(frozen.state_wall).as_secs_f64();
         let point = plan_at(frozen.plan, &frozen.dynamics, time_s - frozen.plan_time_s);
         let mut out = setpoint(SetpointMode::Track, time_s, &point, frozen.heading_rad);
+        if let Some(shot) = frozen.shot {
+            shot.stamp(&mut out);
+        }
         let sequence = self.state.get().sequence + 1;
         out.sequence = sequence;
         out.state_sequence = frozen.state_sequence;
@@ -133,7 +139,9 @@ impl<C: Clock> Clock for StreamingClock<'_, C> {
 mod tests {
     use super::*;
     use crate::contract::CONTRACT_VERSION;
+    use crate::shutter::ShotNumber;
     use nalgebra::Vector3;
+    use planner_core::geometry::FaceDir;
     use planner_core::window::WindowConfig;
 
     /// A clock advanced by hand.
@@ -160,6 +168,10 @@ mod tests {
     #[test]
     fn streams_one_setpoint_per_interval_from_the_frozen_plan() {
         let plan = plan();
+        let owed = Shot {
+            number: ShotNumber(3),
+            face: FaceDir::South,
+        };
         let d = Dynamics::paper_evaluation();
         let fake = Fake(Cell::new(Duration::from_millis(1000)));
         let frozen = Frozen {
@@ -167,6 +179,7 @@ mod tests {
             plan_time_s: 10.0,
             dynamics: d,
             heading_rad: 0.5,
+            shot: Some(owed),
             state_time_s: 10.0,
             state_wall: Duration::from_millis(1000),
             state_sequence: 42,
@@ -212,6 +225,8 @@ mod tests {
             assert_eq!(s.velocity_mps, expected.velocity_mps);
             assert_eq!(s.force_n, expected.force_n);
             assert_eq!((s.heading_rad, s.state_sequence), (0.5, 42));
+            // The picture owed rides on every setpoint of the stream.
+            assert_eq!((s.camera_shot, s.camera_axis), (3, [0.0, 1.0, 0.0]));
             assert_eq!(s.version, CONTRACT_VERSION);
             assert_eq!(s.mode(), Ok(SetpointMode::Track));
         }
@@ -226,6 +241,7 @@ mod tests {
             plan_time_s: 0.0,
             dynamics: Dynamics::paper_evaluation(),
             heading_rad: 0.0,
+            shot: None,
             state_time_s: 0.0,
             state_wall: Duration::ZERO,
             state_sequence: 1,

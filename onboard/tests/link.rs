@@ -23,6 +23,7 @@ fn state(sequence: u64) -> VehicleState {
         velocity_mps: [0.0; 3],
         heading_rad: 0.5,
         flags: StateFlags(StateFlags::LOCK_STEP),
+        shots_taken: 0,
     }
 }
 

@@ -256,7 +256,7 @@ fn malformed_uploads_are_refused_and_the_mission_flies_on() {
 }
 
 #[test]
-fn a_target_reached_triggers_the_camera_on_the_next_setpoint_looking_at_its_face() {
+fn a_target_reached_owes_a_picture_that_every_setpoint_carries_until_acknowledged() {
     let iso = Isolated::new("camera");
     let m = mission("paper-face-front");
     let d = m.dynamics;
@@ -267,16 +267,24 @@ fn a_target_reached_triggers_the_camera_on_the_next_setpoint_looking_at_its_face
     let mut fc = FakeFc::new(&iso.link, State::at_rest(region.center()));
     let shot = fc.fly(&d);
     // The south face: the camera looks north (+y), and so does the heading.
-    assert_eq!(shot.camera_trigger, 1);
+    assert_eq!(shot.camera_shot, 1);
     assert_eq!(shot.camera_axis, [0.0, 1.0, 0.0]);
     assert!((shot.heading_rad - core::f64::consts::FRAC_PI_2).abs() < 1e-12);
     let status = fc
         .status_where(Duration::from_secs(5), |s| s.targets_visited == 1)
         .expect("the target counted as visited");
     assert_eq!(status.targets_total as usize, route.targets.len());
-    // One trigger per target: the setpoints after it do not trigger again.
+    // Until the states acknowledge it, the picture rides on every setpoint (as if the
+    // ones before were lost), with its heading.
+    for _ in 0..10 {
+        let again = fc.fly(&d);
+        assert_eq!((again.camera_shot, again.camera_axis), (1, [0.0, 1.0, 0.0]));
+        assert_eq!(again.heading_rad, shot.heading_rad);
+    }
+    // Acknowledged: no setpoint carries it any more.
+    fc.shots_taken = 1;
     for _ in 0..20 {
-        assert_eq!(fc.fly(&d).camera_trigger, 0);
+        assert_eq!(fc.fly(&d).camera_shot, 0);
     }
     onboard.stop(&mut fc);
 }

@@ -1,5 +1,5 @@
 //! Faults across the processes: a planner killed and restarted, a silent flight controller,
-//! malformed uploads, and a loaded machine.
+//! lost messages, malformed uploads, and a loaded machine.
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -55,6 +55,27 @@ fn a_silent_flight_controller_gets_a_stale_state_hold_and_the_flight_resumes() {
     let modes = link["modes_seen"].as_array().unwrap();
     assert!(modes.iter().any(|m| m == "SafeHold"), "{link}");
     assert_passed(&run, &report);
+}
+
+/// One picture per cube, no more and no fewer, as the judge counts the shots.
+fn assert_one_picture_per_cube(report: &serde_json::Value) {
+    assert_eq!(
+        report["verdict"]["camera_shots"], report["cubes_total"],
+        "{}",
+        report["verdict"]
+    );
+}
+
+#[test]
+fn lost_setpoints_and_states_lose_no_picture() {
+    let iso = Isolation::new("drops");
+    // Three messages in ten lost, each way.
+    let (run, report) = iso.fly(SIDE, &["--drop-rate", "0.3", "--seed", "2"]);
+    let link = &report["link"];
+    assert!(link["setpoints_dropped"].as_u64().unwrap() > 100, "{link}");
+    assert!(link["states_dropped"].as_u64().unwrap() > 100, "{link}");
+    assert_passed(&run, &report);
+    assert_one_picture_per_cube(&report);
 }
 
 fn reply_to(
@@ -171,4 +192,5 @@ fn on_a_loaded_machine_the_setpoints_keep_coming_and_the_budget_holds() {
         report["planning"]
     );
     assert_passed(&run, &report);
+    assert_one_picture_per_cube(&report);
 }

@@ -128,6 +128,8 @@ pub struct FakeFc {
     pub time_s: f64,
     pub state: State,
     pub flags: u32,
+    /// The pictures acknowledged in the states ([`VehicleState::shots_taken`]).
+    pub shots_taken: u32,
     /// Every status received so far.
     pub status_log: Vec<PlannerStatus>,
 }
@@ -159,6 +161,7 @@ impl FakeFc {
             time_s: 0.0,
             state: start,
             flags: StateFlags::LOCK_STEP,
+            shots_taken: 0,
             status_log: Vec::new(),
         }
     }
@@ -174,6 +177,7 @@ impl FakeFc {
             velocity_mps: self.state.velocity_mps.into(),
             heading_rad: 0.0,
             flags: StateFlags(self.flags),
+            shots_taken: self.shots_taken,
         }
     }
 
