@@ -76,7 +76,8 @@ impl Shutter {
         }
     }
 
-    /// A picture of `face` is owed; its number, or `None` when the queue is full.
+    /// A picture of `face` is owed; its number, or `None` when the queue is full (or, after
+    /// `u32::MAX` pictures, the numbers have run out).
     pub fn trigger(&mut self, face: FaceDir) -> Option<ShotNumber> {
         let number = ShotNumber(self.last.0.checked_add(1)?);
         match self.queued.push_back(Shot { number, face }) {
