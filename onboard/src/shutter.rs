@@ -6,7 +6,8 @@
 //! the flight controller's state says it was taken
 //! ([`VehicleState::shots_taken`](crate::contract::VehicleState::shots_taken)), and only
 //! then does the next picture go out. This is the camera-capture acknowledgement of MAVLink
-//! (`CAMERA_IMAGE_CAPTURED.image_index`) in two integers.
+//! (`CAMERA_IMAGE_CAPTURED.image_index`) in two integers. Numbers go on from the flight
+//! controller's count, so an onboard restarted in flight does not reuse one.
 //!
 //! The queue is fixed ([`SHOTS_QUEUED`]): no heap in the loop. A full queue means the flight
 //! controller has acknowledged nothing for that many triggers (it is silent, and the vehicle
@@ -92,11 +93,14 @@ impl Shutter {
         }
     }
 
-    /// The flight controller took every picture up to `taken`.
+    /// The flight controller took every picture up to `taken`. Numbers go on from there:
+    /// an onboard restarted in flight meets a count it did not make, and a number at or
+    /// below it would be taken as done without a picture.
     pub fn acknowledge(&mut self, taken: u32) {
         while self.queued.front().is_some_and(|s| s.number.0 <= taken) {
             self.queued.pop_front();
         }
+        self.last = self.last.max(ShotNumber(taken));
     }
 
     /// The picture the setpoints carry now: the oldest not acknowledged.
@@ -139,6 +143,18 @@ mod tests {
         assert_eq!(s.owed(), None);
         // Numbers go on counting after the queue empties.
         assert_eq!(s.trigger(FaceDir::West), Some(ShotNumber(3)));
+    }
+
+    #[test]
+    fn a_restarted_shutter_numbers_on_from_the_flight_controllers_count() {
+        let mut s = Shutter::new();
+        // The flight controller took 5 pictures for the onboard before this one.
+        s.acknowledge(5);
+        assert_eq!(s.trigger(FaceDir::South), Some(ShotNumber(6)));
+        s.acknowledge(5);
+        assert_eq!(s.owed().unwrap().number, ShotNumber(6));
+        s.acknowledge(6);
+        assert_eq!(s.owed(), None);
     }
 
     #[test]

@@ -265,9 +265,12 @@ fn a_target_reached_owes_a_picture_that_every_setpoint_carries_until_acknowledge
     let region = route.targets[route.targets.len() / 2].region;
     let onboard = Onboard::start(settings(&iso.link), Some(m.clone()), || {});
     let mut fc = FakeFc::new(&iso.link, State::at_rest(region.center()));
+    // The flight controller took 5 pictures before (for an onboard since restarted): the
+    // numbers go on from there.
+    fc.shots_taken = 5;
     let shot = fc.fly(&d);
     // The south face: the camera looks north (+y), and so does the heading.
-    assert_eq!(shot.camera_shot, 1);
+    assert_eq!(shot.camera_shot, 6);
     assert_eq!(shot.camera_axis, [0.0, 1.0, 0.0]);
     assert!((shot.heading_rad - core::f64::consts::FRAC_PI_2).abs() < 1e-12);
     let status = fc
@@ -278,11 +281,11 @@ fn a_target_reached_owes_a_picture_that_every_setpoint_carries_until_acknowledge
     // ones before were lost), with its heading.
     for _ in 0..10 {
         let again = fc.fly(&d);
-        assert_eq!((again.camera_shot, again.camera_axis), (1, [0.0, 1.0, 0.0]));
+        assert_eq!((again.camera_shot, again.camera_axis), (6, [0.0, 1.0, 0.0]));
         assert_eq!(again.heading_rad, shot.heading_rad);
     }
     // Acknowledged: no setpoint carries it any more.
-    fc.shots_taken = 1;
+    fc.shots_taken = 6;
     for _ in 0..20 {
         assert_eq!(fc.fly(&d).camera_shot, 0);
     }

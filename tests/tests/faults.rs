@@ -14,21 +14,31 @@ const SIDE: &str = "missions/paper-face-side.toml";
 #[test]
 fn a_planner_killed_mid_flight_leaves_the_vehicle_holding_and_a_restarted_one_finishes() {
     let iso = Isolation::new("kill");
+    // Killed at 12 s, after the first picture (at about 10 s).
     let (run, report) = iso.fly(
         SIDE,
-        &["--kill-onboard-at", "4", "--restart-onboard-after", "3"],
+        &["--kill-onboard-at", "12", "--restart-onboard-after", "3"],
     );
     let failsafe = &report["link"]["failsafe"];
     assert!(failsafe["engaged"].as_u64().unwrap() >= 1, "{failsafe}");
     // Held within the failsafe time (0.5 s) of the kill, one tick of slack.
     let first = failsafe["first_engaged_s"].as_f64().unwrap();
-    assert!((4.0..=4.0 + 0.5 + 0.021).contains(&first), "{failsafe}");
+    assert!((12.0..=12.0 + 0.5 + 0.021).contains(&first), "{failsafe}");
     // Braking from flight speed, then holding: the vehicle stays near the hold point.
     assert!(
         failsafe["max_excursion_m"].as_f64().unwrap() < 8.0,
         "{failsafe}"
     );
     assert_passed(&run, &report);
+    // The restarted planner does not know what its predecessor saw and searches every cube
+    // again. Its pictures are numbered on from the flight controller's count, so none is
+    // taken for done: one picture before the kill and one per cube after it.
+    assert_eq!(
+        report["verdict"]["camera_shots"].as_u64().unwrap(),
+        report["cubes_total"].as_u64().unwrap() + 1,
+        "{}",
+        report["verdict"]
+    );
 }
 
 #[test]
