@@ -130,6 +130,8 @@ pub struct LinkFigures {
     pub modes_seen: Vec<String>,
     /// Failsafe holds of the FC.
     pub failsafe: FailsafeFigures,
+    /// The camera's pictures, as the FC and onboard count them.
+    pub pictures: PictureFigures,
     /// FC time of the end, seconds.
     pub end_time_s: f64,
     /// Wall time of the flight, seconds.
@@ -151,13 +153,24 @@ pub struct FailsafeFigures {
     pub max_drift_after_5s_m: f64,
 }
 
+/// The pictures: taken by the FC, and onboard's account in its last status.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct PictureFigures {
+    /// Pictures the FC took (its `shots_taken` at the end).
+    pub taken: u32,
+    /// Pictures onboard still owed in its last status (triggered, not acknowledged).
+    pub owed_at_end: u32,
+    /// Pictures onboard refused (too many unacknowledged), by its last status.
+    pub refused: u32,
+}
+
 impl LinkFigures {
     /// A line for a person.
     pub fn summary(&self) -> String {
         format!(
             "  link: {}, end {:?} at {:.2} s; round trip {:.2} / {:.2} ms (median / p99), \
              setpoint gaps max {:.0} ms wall, {:.2} s FC; {} lock-step timeouts; failsafe \
-             engaged {} times ({:.1} s)\n",
+             engaged {} times ({:.1} s); pictures {} taken, {} owed at the end, {} refused\n",
             if self.lock_step {
                 "lock-step"
             } else {
@@ -172,6 +185,9 @@ impl LinkFigures {
             self.lock_step_timeouts,
             self.failsafe.engaged,
             self.failsafe.held_s,
+            self.pictures.taken,
+            self.pictures.owed_at_end,
+            self.pictures.refused,
         )
     }
 }
@@ -485,6 +501,7 @@ fn fly_in(
             max_excursion_m: 0.0,
             max_drift_after_5s_m: 0.0,
         },
+        pictures: PictureFigures::default(),
         end_time_s: 0.0,
         wall_s: 0.0,
     };
@@ -661,6 +678,11 @@ fn fly_in(
     link.round_trip_ms = Quantiles::of(round_trips);
     link.setpoint_gap_ms = Quantiles::of(intake.gaps);
     link.setpoint_gap_fc_max_s = intake.gap_fc_max_s;
+    link.pictures = PictureFigures {
+        taken: fc.shots_taken(),
+        owed_at_end: statuses.last().map_or(0, |s| s.pictures_owed),
+        refused: statuses.last().map_or(0, |s| s.pictures_refused),
+    };
     Ok(FlownFlight {
         trajectory: Trajectory::new(samples),
         statuses,

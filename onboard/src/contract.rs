@@ -243,7 +243,7 @@ wire_enum! {
 /// Onboard's status, published once per planning period and on every change of mode.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::PlannerStatus/1")]
+#[type_name("searchplan::PlannerStatus/2")]
 pub struct PlannerStatus {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
@@ -273,6 +273,10 @@ pub struct PlannerStatus {
     pub deadline_misses: u32,
     /// Periods that flew a fallback (incumbent with open gap, shifted, braking).
     pub fallbacks: u32,
+    /// Pictures triggered and not yet acknowledged by the flight controller.
+    pub pictures_owed: u32,
+    /// Pictures refused because too many were unacknowledged (see `onboard::shutter`).
+    pub pictures_refused: u32,
 }
 
 impl PlannerStatus {

@@ -476,6 +476,8 @@ impl Pilot {
             gap: report.map_or(f64::INFINITY, |r| gap(&r.source)),
             deadline_misses: self.deadline_misses,
             fallbacks: self.fallbacks,
+            pictures_owed: self.shutter.queued() as u32,
+            pictures_refused: self.shutter.refused(),
         }
     }
 
@@ -483,14 +485,16 @@ impl Pilot {
     pub fn log_stop(&self, why: &str) {
         let s = self.status();
         log!(
-            "stopped ({why}): mode {}, {} periods, {}/{} targets, {} deadline misses, {} fallbacks, {} setpoints",
+            "stopped ({why}): mode {}, {} periods, {}/{} targets, {} deadline misses, {} fallbacks, {} setpoints, {} pictures owed, {} refused",
             mode_name(self.mode()),
             s.periods,
             s.targets_visited,
             s.targets_total,
             s.deadline_misses,
             s.fallbacks,
-            self.setpoints_sent
+            self.setpoints_sent,
+            s.pictures_owed,
+            s.pictures_refused
         );
     }
 }

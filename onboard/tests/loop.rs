@@ -277,6 +277,7 @@ fn a_target_reached_owes_a_picture_that_every_setpoint_carries_until_acknowledge
         .status_where(Duration::from_secs(5), |s| s.targets_visited == 1)
         .expect("the target counted as visited");
     assert_eq!(status.targets_total as usize, route.targets.len());
+    assert_eq!((status.pictures_owed, status.pictures_refused), (1, 0));
     // Until the states acknowledge it, the picture rides on every setpoint (as if the
     // ones before were lost), with its heading.
     for _ in 0..10 {
@@ -286,9 +287,13 @@ fn a_target_reached_owes_a_picture_that_every_setpoint_carries_until_acknowledge
     }
     // Acknowledged: no setpoint carries it any more.
     fc.shots_taken = 6;
-    for _ in 0..20 {
+    // 1.2 s of states: a period, and its status, after the acknowledgement.
+    for _ in 0..60 {
         assert_eq!(fc.fly(&d).camera_shot, 0);
     }
+    let after = fc.latest_status().unwrap();
+    assert!(after.periods > status.periods);
+    assert_eq!((after.pictures_owed, after.pictures_refused), (0, 0));
     onboard.stop(&mut fc);
 }
 

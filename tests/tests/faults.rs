@@ -67,13 +67,18 @@ fn a_silent_flight_controller_gets_a_stale_state_hold_and_the_flight_resumes() {
     assert_passed(&run, &report);
 }
 
-/// One picture per cube, no more and no fewer, as the judge counts the shots.
+/// One picture per cube, no more and no fewer, as the judge counts the shots; the FC
+/// took as many, and onboard owes none at the end.
 fn assert_one_picture_per_cube(report: &serde_json::Value) {
     assert_eq!(
         report["verdict"]["camera_shots"], report["cubes_total"],
         "{}",
         report["verdict"]
     );
+    let pictures = &report["link"]["pictures"];
+    assert_eq!(pictures["taken"], report["cubes_total"], "{pictures}");
+    assert_eq!(pictures["owed_at_end"], 0, "{pictures}");
+    assert_eq!(pictures["refused"], 0, "{pictures}");
 }
 
 #[test]
