@@ -7,7 +7,8 @@ use planner_core::bnb::Clock;
 use planner_core::dynamics::State;
 use planner_core::geometry::FaceDir;
 use planner_core::horizon::{
-    look_direction, plan_route, Horizon, HorizonSettings, PlanSource, StepReport, Trigger,
+    look_direction, plan_route, Horizon, HorizonSettings, PlanError, PlanSource, StepReport,
+    Trigger,
 };
 use planner_core::mission::{Mission, StartSpec};
 use planner_core::window::WindowPlan;
@@ -60,11 +61,10 @@ impl Flight {
         mission: &Mission,
         state: &State,
         settings: HorizonSettings,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, PlanError> {
         let mission = starting_at(mission, state).unwrap_or_else(|| mission.clone());
-        let route = plan_route(&mission).map_err(|e| format!("no route: {e}"))?;
-        let horizon =
-            Horizon::new(&mission, route, settings).map_err(|e| format!("planner: {e}"))?;
+        let route = plan_route(&mission).map_err(PlanError::Route)?;
+        let horizon = Horizon::new(&mission, route, settings).map_err(PlanError::Horizon)?;
         Ok(Self {
             mission,
             horizon,

@@ -413,7 +413,7 @@ impl Pilot {
                     self.flight = Some(flight);
                     self.pending = None;
                 }
-                Err(e) => return refuse(e),
+                Err(e) => return refuse(e.to_string()),
             },
             None => {
                 self.flight = None;
