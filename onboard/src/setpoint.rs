@@ -2,11 +2,12 @@
 //!
 //! A [`WindowPlan`] holds the states `x_0 .. x_N` at `dT` spacing from the period's instant
 //! and the inputs `u_0 .. u_{N-1}` held between them. Between two plan states the vehicle
-//! moves by eq `agent_dynamics` taken over the part `s` of the step flown so far:
-//! `p(s) = p_j + s v_j`, `v(s) = (1 - eta s / dT) v_j + s / m (u_j - u_g)`. At `s = dT` this is
-//! [`Dynamics::step`] exactly, so the interpolant passes through every plan state; the
-//! position moves along the straight segment the window kept clear of obstacles (corner
-//! cutting is excluded segment by segment), and the velocity changes linearly.
+//! moves as the model says it does over the part `s` of the step flown so far,
+//! [`Dynamics::advance`]: under the exact discretisation the continuous vehicle itself (so
+//! a vehicle given the plan's force as feed-forward follows the setpoints with no error
+//! but the disturbances'), under the paper's rows the straight segment `p_j + s v_j` with a
+//! linear velocity. At `s = dT` either is [`Dynamics::step`], so the interpolant passes
+//! through every plan state.
 
 use nalgebra::Vector3;
 use planner_core::dynamics::{Dynamics, State};
@@ -47,13 +48,8 @@ pub fn plan_at(plan: &WindowPlan, dynamics: &Dynamics, elapsed_s: f64) -> PlanPo
     }
     let part = (t - j as f64 * dt).clamp(0.0, dt);
     let u = plan.inputs_n[j];
-    let sub_step = Dynamics {
-        dt_s: part,
-        drag: dynamics.drag * part / dt,
-        ..*dynamics
-    };
     PlanPoint {
-        state: sub_step.step(&plan.states[j], &u),
+        state: dynamics.advance(&plan.states[j], &u, part),
         input_n: u,
     }
 }

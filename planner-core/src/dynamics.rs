@@ -1,10 +1,27 @@
 //! Point-mass dynamics of the UAV (paper sec 4.1).
 //!
 //! eq `agent_dynamics`: `x_t = Phi x_{t-1} + Gamma (u_{t-1} - u_g)` with state
-//! `x = [position, velocity]`, `Phi = [[I, dT I], [0, (1 - eta) I]]`,
-//! `Gamma = [[0], [dT / m I]]` and `u_g = [0, 0, m g]`. The condensed form used by Program P2,
+//! `x = [position, velocity]` and `u_g = [0, 0, m g]`. The condensed form used by Program P2,
 //! `x_t = Phi^t x_0 + sum_{tau=0}^{t-1} Phi^tau Gamma (u_{t-tau-1} - u_g)`, is
 //! [`Dynamics::phi_power`] and [`Dynamics::input_gain`].
+//!
+//! Two discretisations of one vehicle share the velocity row
+//! `v_t = (1 - eta) v_{t-1} + dT/m (u_{t-1} - u_g)` and differ in the position row
+//! `p_t = p_{t-1} + a v_{t-1} + b (u_{t-1} - u_g)` ([`Dynamics::position_row`]):
+//!
+//! - [`Discretisation::PaperEuler`], the paper's `Phi = [[I, dT I], [0, (1 - eta) I]]`,
+//!   `Gamma = [[0], [dT / m I]]`: `a = dT`, `b = 0` (forward Euler in position);
+//! - [`Discretisation::Exact`], the zero-order-hold sampling of the continuous linear-drag
+//!   point mass `dv/dt = c (v_inf - v)`, `c = -ln(1 - eta) / dT`,
+//!   `v_inf = (dT / eta) (u - u_g) / m`, whose velocity row is the paper's exactly:
+//!   `a = eta / c`, `b = (dT - a) dT / (eta m)` (`a = dT`, `b = dT^2 / 2m` without drag).
+//!
+//! A continuous vehicle under a held force moves as the exact row says, so a plan of the
+//! exact model is one the vehicle can fly; under the paper's row it runs ahead of the plan by
+//! `(b m / dT) (v_t - v_0)` while it speeds up (0.52 s of the velocity gained for the paper's
+//! vehicle) and falls behind as it brakes, and a tracking controller spends its position
+//! loop on that disagreement. Missions fly the exact model by default; the paper's is kept for
+//! reproducing its figures (`[vehicle] discretisation`, docs/design.md, "Dynamics").
 
 use nalgebra::{Matrix3, Matrix6, Matrix6x3, Vector3, Vector6};
 
@@ -88,6 +105,28 @@ impl Bounds3 {
     }
 }
 
+/// How eq `agent_dynamics` samples the vehicle (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Discretisation {
+    /// The paper's rows as printed: the position moves by `dT v` per step.
+    PaperEuler,
+    /// The zero-order-hold sampling of the continuous vehicle the velocity row describes.
+    #[default]
+    Exact,
+}
+
+/// The position row of one step, `p' = p + a v + b (u - u_g)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PositionRow {
+    /// `a`, seconds: how the velocity at the step's start moves the position.
+    pub velocity_s: f64,
+    /// `b`, s^2/kg: how the held net force moves the position within the step.
+    pub force_s2_per_kg: f64,
+}
+
 /// The discrete-time model of eq `agent_dynamics` with its bounds.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Dynamics {
@@ -101,12 +140,15 @@ pub struct Dynamics {
     pub input_n: Bounds3,
     /// Bounds on the velocity, metres per second.
     pub velocity_mps: Bounds3,
+    /// How the position row samples the vehicle.
+    pub discretisation: Discretisation,
 }
 
 impl Dynamics {
     /// The vehicle of the paper's evaluation (sec 6.1): `m = 3.35 kg`, `eta = 0.2`,
     /// `dT = 1 s`, `u_x, u_y in [-35, 35] N`, `u_z in [-10, 35] N`, each velocity component in
-    /// `[-15, 15] m/s`. The anchor window of the benchmarks and the paper's missions use it.
+    /// `[-15, 15] m/s`, with the paper's own rows ([`Discretisation::PaperEuler`]). The anchor
+    /// window of the benchmarks uses it, so that its peers' figures stay comparable.
     pub fn paper_evaluation() -> Self {
         Self {
             mass_kg: 3.35,
@@ -117,22 +159,57 @@ impl Dynamics {
                 max: Vector3::new(35.0, 35.0, 35.0),
             },
             velocity_mps: Bounds3::symmetric(15.0),
+            discretisation: Discretisation::PaperEuler,
         }
     }
 
-    /// `Phi = [[I, dT I], [0, (1 - eta) I]]`.
+    /// The drag rate `c = -ln(1 - eta) / dT` of the continuous vehicle, 1/s (0 without drag).
+    pub fn drag_rate(&self) -> f64 {
+        if self.drag > 0.0 {
+            -libm::log(1.0 - self.drag) / self.dt_s
+        } else {
+            0.0
+        }
+    }
+
+    /// The coefficients of the position row (see the module docs).
+    pub fn position_row(&self) -> PositionRow {
+        let dt = self.dt_s;
+        match self.discretisation {
+            Discretisation::PaperEuler => PositionRow {
+                velocity_s: dt,
+                force_s2_per_kg: 0.0,
+            },
+            Discretisation::Exact if self.drag > 0.0 => {
+                let a = self.drag / self.drag_rate();
+                PositionRow {
+                    velocity_s: a,
+                    force_s2_per_kg: (dt - a) * dt / (self.drag * self.mass_kg),
+                }
+            }
+            Discretisation::Exact => PositionRow {
+                velocity_s: dt,
+                force_s2_per_kg: dt * dt / (2.0 * self.mass_kg),
+            },
+        }
+    }
+
+    /// `Phi = [[I, a I], [0, (1 - eta) I]]`.
     pub fn phi(&self) -> Matrix6<f64> {
         let mut phi = Matrix6::identity();
         phi.fixed_view_mut::<3, 3>(0, 3)
-            .copy_from(&(Matrix3::identity() * self.dt_s));
+            .copy_from(&(Matrix3::identity() * self.position_row().velocity_s));
         phi.fixed_view_mut::<3, 3>(3, 3)
             .copy_from(&(Matrix3::identity() * (1.0 - self.drag)));
         phi
     }
 
-    /// `Gamma = [[0], [dT / m I]]`.
+    /// `Gamma = [[b I], [dT / m I]]`.
     pub fn gamma(&self) -> Matrix6x3<f64> {
         let mut gamma = Matrix6x3::zeros();
+        gamma
+            .fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&(Matrix3::identity() * self.position_row().force_s2_per_kg));
         gamma
             .fixed_view_mut::<3, 3>(3, 0)
             .copy_from(&(Matrix3::identity() * (self.dt_s / self.mass_kg)));
@@ -153,6 +230,34 @@ impl Dynamics {
     pub fn step(&self, x: &State, u_n: &Vector3<f64>) -> State {
         let next = self.phi() * x.to_vector() + self.gamma() * (u_n - self.gravity_force_n());
         State::from_vector(&next)
+    }
+
+    /// The state `s` seconds into a step from `x` under the held input `u_n`, `0 <= s <= dT`:
+    /// the vehicle between two samples, [`Dynamics::step`] at `s = dT`. Exact: the
+    /// continuous vehicle, `v(s) = v_inf + (v - v_inf) e^{-c s}`. The paper's rows: the
+    /// position along `v` and the velocity linear in `s`, through both samples.
+    pub fn advance(&self, x: &State, u_n: &Vector3<f64>, s: f64) -> State {
+        let net = (u_n - self.gravity_force_n()) / self.mass_kg;
+        let (p, v) = (x.position_m, x.velocity_mps);
+        match self.discretisation {
+            Discretisation::PaperEuler => State {
+                position_m: p + v * s,
+                velocity_mps: v * (1.0 - self.drag * s / self.dt_s) + net * s,
+            },
+            Discretisation::Exact if self.drag > 0.0 => {
+                let c = self.drag_rate();
+                let v_inf = net * (self.dt_s / self.drag);
+                let decay = libm::exp(-c * s);
+                State {
+                    position_m: p + v_inf * s + (v - v_inf) * ((1.0 - decay) / c),
+                    velocity_mps: v_inf + (v - v_inf) * decay,
+                }
+            }
+            Discretisation::Exact => State {
+                position_m: p + v * s + net * (s * s / 2.0),
+                velocity_mps: v + net * s,
+            },
+        }
     }
 
     /// `Phi^k`, the free response over `k` steps in the condensed form of Program P2.
@@ -292,6 +397,113 @@ mod tests {
         let stepped = inputs.iter().fold(x0, |x, u| d.step(&x, u));
         let condensed = d.predict(&x0, &inputs);
         assert!((stepped.to_vector() - condensed.to_vector()).norm() < 1e-9);
+    }
+
+    /// The continuous vehicle `dp/dt = v`, `dv/dt = c (v_inf - v)` integrated by RK4.
+    fn integrated(d: &Dynamics, x: &State, u: &Vector3<f64>, s: f64) -> State {
+        let c = -libm::log(1.0 - d.drag) / d.dt_s;
+        let v_inf = (u - d.gravity_force_n()) * (d.dt_s / (d.drag * d.mass_kg));
+        let f = |v: &Vector3<f64>| (*v, (v_inf - v) * c);
+        let (mut p, mut v) = (x.position_m, x.velocity_mps);
+        let n = 4000;
+        let h = s / n as f64;
+        for _ in 0..n {
+            let (p1, v1) = f(&v);
+            let (p2, v2) = f(&(v + v1 * (h / 2.0)));
+            let (p3, v3) = f(&(v + v2 * (h / 2.0)));
+            let (p4, v4) = f(&(v + v3 * h));
+            p += (p1 + p2 * 2.0 + p3 * 2.0 + p4) * (h / 6.0);
+            v += (v1 + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
+        }
+        State {
+            position_m: p,
+            velocity_mps: v,
+        }
+    }
+
+    fn exact() -> Dynamics {
+        Dynamics {
+            discretisation: Discretisation::Exact,
+            ..Dynamics::paper_evaluation()
+        }
+    }
+
+    #[test]
+    fn the_exact_step_is_the_continuous_vehicle_sampled() {
+        let d = exact();
+        let x = State {
+            position_m: Vector3::new(10.0, 20.0, 30.0),
+            velocity_mps: Vector3::new(12.0, -7.0, 2.5),
+        };
+        for u in [
+            Vector3::new(35.0, -35.0, 35.0),
+            Vector3::new(-20.0, 5.0, -10.0),
+            d.hover_input_n(),
+        ] {
+            let truth = integrated(&d, &x, &u, d.dt_s);
+            let stepped = d.step(&x, &u);
+            assert!(
+                (stepped.to_vector() - truth.to_vector()).norm() < 1e-9,
+                "{u:?}"
+            );
+            assert!((d.advance(&x, &u, d.dt_s).to_vector() - truth.to_vector()).norm() < 1e-9);
+            for s in [0.1, 0.37, 0.8] {
+                let part = integrated(&d, &x, &u, s);
+                assert!((d.advance(&x, &u, s).to_vector() - part.to_vector()).norm() < 1e-9);
+            }
+            // The velocity row is the paper's: only the position row differs.
+            let paper = Dynamics::paper_evaluation().step(&x, &u);
+            assert!((stepped.velocity_mps - paper.velocity_mps).norm() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn without_drag_the_exact_step_is_constant_acceleration() {
+        let d = Dynamics {
+            drag: 0.0,
+            ..exact()
+        };
+        let x = State {
+            position_m: Vector3::new(1.0, 2.0, 3.0),
+            velocity_mps: Vector3::new(4.0, 0.0, -1.0),
+        };
+        let u = Vector3::new(6.7, 0.0, d.hover_input_n().z + 3.35);
+        let next = d.step(&x, &u);
+        // a = (2, 0, 1) m/s^2 over 1 s.
+        assert!((next.position_m - Vector3::new(6.0, 2.0, 2.5)).norm() < 1e-12);
+        assert!((next.velocity_mps - Vector3::new(6.0, 0.0, 0.0)).norm() < 1e-12);
+        assert_eq!(d.advance(&x, &u, d.dt_s), next);
+    }
+
+    #[test]
+    fn the_exact_displacement_is_a_convex_mix_of_the_two_velocities() {
+        // What `reach::step_bounds` relies on: p' - p = dT (l v + (1 - l) v'), l in [0, 1].
+        let d = exact();
+        let row = d.position_row();
+        let late = row.force_s2_per_kg * d.mass_kg / d.dt_s;
+        let early = row.velocity_s / d.dt_s - late * (1.0 - d.drag);
+        assert!((early + late - 1.0).abs() < 1e-12);
+        assert!((0.0..=1.0).contains(&early) && (0.0..=1.0).contains(&late));
+        let x = State {
+            position_m: Vector3::zeros(),
+            velocity_mps: Vector3::new(3.0, -9.0, 1.0),
+        };
+        let next = d.step(&x, &Vector3::new(30.0, 12.0, 0.0));
+        let mix = (x.velocity_mps * early + next.velocity_mps * late) * d.dt_s;
+        assert!((next.position_m - mix).norm() < 1e-12);
+    }
+
+    #[test]
+    fn the_exact_condensed_form_equals_stepping() {
+        let d = exact();
+        let x0 = State {
+            position_m: Vector3::new(140.0, 310.0, 10.0),
+            velocity_mps: Vector3::new(3.0, -1.0, 0.0),
+        };
+        let inputs: [Vector3<f64>; 5] =
+            core::array::from_fn(|k| Vector3::new(5.0 * k as f64 - 10.0, 20.0, 30.0 + k as f64));
+        let stepped = inputs.iter().fold(x0, |x, u| d.step(&x, u));
+        assert!((stepped.to_vector() - d.predict(&x0, &inputs).to_vector()).norm() < 1e-9);
     }
 
     #[test]

@@ -14,8 +14,10 @@
 //! | 3D zone construction (sec 5.2.1) | [`zones`] |
 //! | mission specification (sec 5, 6.1) | [`mission`] |
 //! | reachable sets for presolve and big-M | [`reach`] |
+//! | watching the rolling horizon's progress, escalating, aborting | [`progress`] |
 //! | visit order of the zone cubes (open path, travel-time metric) | [`sequence`] |
 //! | fixed capacities | [`limits`] |
+//! | the rows of Program P2 that window and reference share: variables, eq `agent_dynamics`, eqs `PEP`, `IFP` (feature `solver`) | `formulation` |
 //! | one rolling-horizon window of Program P2 (feature `solver`) | `window` |
 //! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
 //! | zone choice (S_5, S_6), route, rolling horizon (feature `solver`) | `horizon` |
@@ -34,12 +36,15 @@ pub mod dynamics;
 pub mod geometry;
 pub mod limits;
 pub mod mission;
+pub mod progress;
 pub mod reach;
 pub mod sequence;
 pub mod zones;
 
 #[cfg(feature = "solver")]
 pub mod bnb;
+#[cfg(feature = "solver")]
+pub mod formulation;
 #[cfg(feature = "solver")]
 pub mod horizon;
 #[cfg(feature = "solver")]

@@ -19,10 +19,13 @@ pub fn reachable_boxes(dynamics: &Dynamics, x0: &State, envelope: &Cuboid, out: 
     let gain = dynamics.dt_s / dynamics.mass_kg;
     let ug = dynamics.gravity_force_n();
     let decay = 1.0 - dynamics.drag;
+    // p' = p + a v + b (u - u_g), with a, b >= 0: monotone in v and u.
+    let row = dynamics.position_row();
+    let (a, bf) = (row.velocity_s, row.force_s2_per_kg);
     for (k, b) in out.iter_mut().enumerate() {
         if k > 0 {
-            p_lo += v_lo * dynamics.dt_s;
-            p_hi += v_hi * dynamics.dt_s;
+            p_lo += v_lo * a + (dynamics.input_n.min - ug) * bf;
+            p_hi += v_hi * a + (dynamics.input_n.max - ug) * bf;
             p_lo = p_lo.sup(&envelope.min);
             p_hi = p_hi.inf(&envelope.max);
             let lo = v_lo * decay + (dynamics.input_n.min - ug) * gain;
@@ -38,7 +41,10 @@ pub fn reachable_boxes(dynamics: &Dynamics, x0: &State, envelope: &Cuboid, out: 
 }
 
 /// Per-step displacement bounds `p_{t+1} - p_t in [lo, hi]` for `t >= 1`: `dT` times the
-/// velocity bounds (`p_1 - p_0 = dT v_0` is data, so `B_0` and `B_1` are never shrunk).
+/// velocity bounds. Under either position row the displacement is `dT` times a convex
+/// combination of `v_t` and `v_{t+1}` (the paper's: `v_t` alone; the exact one:
+/// `(a - b m (1 - eta) / dT) v_t + (b m / dT) v_{t+1}`, weights that sum to 1), both within
+/// the bounds for `t >= 1` (`v_0` is data, so `B_0` and `B_1` are never shrunk).
 pub fn step_bounds(dynamics: &Dynamics) -> (Vector3<f64>, Vector3<f64>) {
     (
         dynamics.velocity_mps.min * dynamics.dt_s,
@@ -113,10 +119,20 @@ fn shrink(b: &mut Cuboid, min: &Vector3<f64>, max: &Vector3<f64>) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::Discretisation;
 
     #[test]
     fn random_input_sequences_stay_inside_the_boxes() {
-        let d = Dynamics::paper_evaluation();
+        for discretisation in [Discretisation::PaperEuler, Discretisation::Exact] {
+            stay_inside(&Dynamics {
+                discretisation,
+                ..Dynamics::paper_evaluation()
+            });
+        }
+    }
+
+    fn stay_inside(d: &Dynamics) {
+        let d = *d;
         let world = Cuboid::new(Vector3::repeat(-1e4), Vector3::repeat(1e4)).unwrap();
         let x0 = State {
             position_m: Vector3::new(10.0, 20.0, 30.0),

@@ -23,7 +23,7 @@
 //! - objective `w1 PEP + w2 IFP` (eqs `PEP`, `IFP`, `SAR_objective`), PEP toward the goal
 //!   region's centre, IFP over `t = 1..T-1` (no input before `u_0`).
 //!
-//! Every big-M is the smallest valid over the world box, per row (DESIGN.md §4): in S_1 and
+//! Every big-M is the smallest valid over the world box, per row (docs/design.md §4): in S_1 and
 //! G_1 `M = max over the world of alpha' p`, in O_1 `M = max over the world of b - alpha' p`.
 //! [`P2::lp`] writes this problem in LP format (with [`ZoneScope::All`], the paper's program
 //! exactly).
@@ -85,6 +85,7 @@ use nalgebra::Vector3;
 use crate::bnb::{BnbError, BnbSettings, BranchAndBound, Clock, Limits, Outcome, Status};
 use crate::bnb::{StdClock, Structure};
 use crate::dynamics::{Dynamics, State};
+use crate::formulation::{add_input_fluctuation, add_path_error, DynamicsRows, StateVars};
 use crate::geometry::{Cuboid, FaceDir, Point};
 use crate::horizon::inflated_solids;
 use crate::lp::Lp;
@@ -284,56 +285,10 @@ impl P2 {
         let env = mission.envelope;
         let world = mission.world;
         let mut b = MiqpBuilder::new();
-        let vec3 =
-            |b: &mut MiqpBuilder, name: &str, t: usize, lo: Vector3<f64>, hi: Vector3<f64>| {
-                [0, 1, 2].map(|i| {
-                    b.add_var(
-                        VarSpec::continuous(lo[i], hi[i])
-                            .named(format!("{name}{}_{t}", ["x", "y", "z"][i])),
-                    )
-                })
-            };
-        let zero = [VarId(0); 3];
-        let (mut p, mut v) = (vec![zero; n + 1], vec![zero; n + 1]);
-        let u: Vec<[VarId; 3]> = (0..n)
-            .map(|t| vec3(&mut b, "u", t, d.input_n.min, d.input_n.max))
-            .collect();
-        for t in 1..=n {
-            p[t] = vec3(&mut b, "p", t, env.min, env.max);
-            v[t] = vec3(&mut b, "v", t, d.velocity_mps.min, d.velocity_mps.max);
-        }
-
+        let vars = StateVars::add(&mut b, &d, &env, n, false);
         // Dynamics, eq agent_dynamics, from x_0.
         let x0 = mission.start;
-        let gain = d.dt_s / d.mass_kg;
-        let ug = d.gravity_force_n();
-        for t in 1..=n {
-            for i in 0..3 {
-                if t == 1 {
-                    b.add_eq(
-                        &[(p[1][i], 1.0)],
-                        x0.position_m[i] + d.dt_s * x0.velocity_mps[i],
-                    );
-                    b.add_eq(
-                        &[(v[1][i], 1.0), (u[0][i], -gain)],
-                        (1.0 - d.drag) * x0.velocity_mps[i] - gain * ug[i],
-                    );
-                } else {
-                    b.add_eq(
-                        &[(p[t][i], 1.0), (p[t - 1][i], -1.0), (v[t - 1][i], -d.dt_s)],
-                        0.0,
-                    );
-                    b.add_eq(
-                        &[
-                            (v[t][i], 1.0),
-                            (v[t - 1][i], -(1.0 - d.drag)),
-                            (u[t - 1][i], -gain),
-                        ],
-                        -gain * ug[i],
-                    );
-                }
-            }
-        }
+        DynamicsRows::add(&mut b, &d, &vars, &x0);
 
         // Objective: w1 sum_{t=1}^T |p_t - x_goal|^2 + w2 sum_{t=1}^{T-1} |u_t - u_{t-1}|^2.
         let (w1, w2) = (
@@ -341,20 +296,14 @@ impl P2 {
             mission.weights.input_fluctuation,
         );
         let goal_point = mission.goal.region.center();
-        for pt in &p[1..] {
+        add_path_error(&mut b, &vars, w1);
+        for pt in &vars.p[1..] {
             for (i, &x) in pt.iter().enumerate() {
-                b.add_quadratic_cost(x, x, w1);
                 b.add_linear_cost(x, -2.0 * w1 * goal_point[i]);
             }
         }
-        for t in 1..n {
-            for i in 0..3 {
-                let (a, c) = (u[t][i], u[t - 1][i]);
-                b.add_quadratic_cost(a, a, w2);
-                b.add_quadratic_cost(c, c, w2);
-                b.add_quadratic_cost(a, c, -2.0 * w2);
-            }
-        }
+        add_input_fluctuation(&mut b, &vars, w2, false);
+        let StateVars { p, v, u } = vars;
         let offset = w1 * n as f64 * goal_point.norm_squared();
 
         // A visit of `region` at one step: its face binaries (named `{faces}_{face}`) and its

@@ -71,6 +71,7 @@ use nalgebra::Vector3;
 
 use crate::bnb::Structure;
 use crate::dynamics::{Dynamics, State};
+use crate::formulation::{add_input_fluctuation, add_path_error, DynamicsRows, StateVars};
 use crate::geometry::{Cuboid, FaceDir, HalfSpace, Point};
 use crate::miqp::{Miqp, MiqpBuilder, MiqpError, RowId, VarId, VarSpec};
 use crate::reach::{confine_to_visit, reachable_boxes, step_bounds, sweep};
@@ -297,15 +298,16 @@ struct Layout {
     config: WindowConfig,
     dynamics: Dynamics,
     envelope: Cuboid,
+    /// [`Window::set_envelope_margin`].
+    envelope_margin_m: f64,
     weights: WindowWeights,
     /// `p_t`, `v_t` for `t = 0..=N` (index 0 unused: `x_0` is data).
     p: Vec<[VarId; 3]>,
     v: Vec<[VarId; 3]>,
     /// `u_t` for `t = 0..N`.
     u: Vec<[VarId; 3]>,
-    /// The rows of `x_1 = Phi x_0 + Gamma (u_0 - u_g)`: position, then velocity, per axis.
-    first_pos: [RowId; 3],
-    first_vel: [RowId; 3],
+    /// The rows of eq `agent_dynamics`, whose `x_0` terms are loaded each period.
+    dynamics_rows: DynamicsRows,
     /// `[slot][t - 1]`.
     obstacles: Vec<Vec<ObstacleStep>>,
     targets: Vec<TargetSlot>,
@@ -397,6 +399,22 @@ pub struct Window {
 }
 
 impl Window {
+    /// Keeps every planned position `margin_m` inside the flight envelope (ground, ceiling and
+    /// world walls), room for the flight controller's tracking error and for the vehicle's
+    /// path between two samples, which the bounds at the samples do not hold: a sink braked
+    /// to rest dips below its last sample. Where the measured state is already inside that
+    /// band (a start on the ground) the band is open down to it, so the window stays
+    /// feasible and never plans deeper into the band. Takes effect at the next update.
+    pub fn set_envelope_margin(&mut self, margin_m: f64) {
+        self.layout.envelope_margin_m = margin_m.max(0.0);
+    }
+
+    /// Sets the price of each period of the time to go beyond the window (the weight
+    /// [`WindowWeights::time_to_go`]); it takes effect at the next [`Window::update`].
+    pub fn set_time_to_go_weight(&mut self, weight: f64) {
+        self.layout.weights.time_to_go = weight;
+    }
+
     /// The structure for `config`, with the vehicle model, the flight envelope and weights.
     pub fn new(
         config: WindowConfig,
@@ -410,71 +428,15 @@ impl Window {
         }
         let mut b = MiqpBuilder::new();
         let d = dynamics;
-        let vec3 =
-            |b: &mut MiqpBuilder, name: &str, t: usize, lo: Vector3<f64>, hi: Vector3<f64>| {
-                [0, 1, 2].map(|i| {
-                    b.add_var(
-                        VarSpec::continuous(lo[i], hi[i])
-                            .named(format!("{name}{}_{t}", ["x", "y", "z"][i])),
-                    )
-                })
-            };
-        let mut p = vec![[VarId(0); 3]; n + 1];
-        let mut v = vec![[VarId(0); 3]; n + 1];
-        let mut u = Vec::with_capacity(n);
-        for t in 0..n {
-            u.push(vec3(&mut b, "u", t, d.input_n.min, d.input_n.max));
-        }
-        for t in 1..=n {
-            p[t] = vec3(&mut b, "p", t, envelope.min, envelope.max);
-            // Terminal v_N = 0: the window ends in a state the vehicle can hold.
-            let (lo, hi) = if t == n {
-                (Vector3::zeros(), Vector3::zeros())
-            } else {
-                (d.velocity_mps.min, d.velocity_mps.max)
-            };
-            v[t] = vec3(&mut b, "v", t, lo, hi);
-        }
-
-        // Dynamics (eq agent_dynamics): p_t = p_{t-1} + dT v_{t-1},
-        // v_t = (1 - eta) v_{t-1} + dT/m (u_{t-1} - u_g). At t = 1 the x_0 terms are data.
-        let gain = d.dt_s / d.mass_kg;
-        let first_pos = [0, 1, 2].map(|i| b.add_eq(&[(p[1][i], 1.0)], 0.0));
-        let first_vel = [0, 1, 2].map(|i| b.add_eq(&[(v[1][i], 1.0), (u[0][i], -gain)], 0.0));
-        for t in 2..=n {
-            for i in 0..3 {
-                b.add_eq(
-                    &[(p[t][i], 1.0), (p[t - 1][i], -1.0), (v[t - 1][i], -d.dt_s)],
-                    0.0,
-                );
-                b.add_eq(
-                    &[
-                        (v[t][i], 1.0),
-                        (v[t - 1][i], -(1.0 - d.drag)),
-                        (u[t - 1][i], -gain),
-                    ],
-                    -gain * d.gravity_force_n()[i],
-                );
-            }
-        }
-
+        // Terminal v_N = 0: the window ends in a state the vehicle can hold.
+        let vars = StateVars::add(&mut b, d, envelope, n, true);
+        // Dynamics (eq agent_dynamics); the x_0 terms are data, loaded each period.
+        let dynamics_rows = DynamicsRows::add(&mut b, d, &vars, &State::at_rest(envelope.center()));
         // Objective structure: w1 sum_t |p_t|^2 + w2 sum_t |u_t - u_{t-1}|^2; the linear parts
         // (aim, u_{-1}) are data.
-        for pt in &p[1..] {
-            for &x in pt {
-                b.add_quadratic_cost(x, x, weights.path_error);
-            }
-        }
-        for (t, ut) in u.iter().enumerate() {
-            for (i, &x) in ut.iter().enumerate() {
-                b.add_quadratic_cost(x, x, weights.input_fluctuation);
-                if t > 0 {
-                    let prev = u[t - 1][i];
-                    b.add_quadratic_cost(prev, prev, weights.input_fluctuation);
-                    b.add_quadratic_cost(x, prev, -2.0 * weights.input_fluctuation);
-                }
-            }
-        }
+        add_path_error(&mut b, &vars, weights.path_error);
+        add_input_fluctuation(&mut b, &vars, weights.input_fluctuation, true);
+        let StateVars { p, v, u } = vars;
 
         let big_m_row =
             |b: &mut MiqpBuilder, sign: f64, axis: usize, pv: &[VarId; 3], bin: VarId| {
@@ -600,12 +562,12 @@ impl Window {
                 config,
                 dynamics: *dynamics,
                 envelope: *envelope,
+                envelope_margin_m: 0.0,
                 weights,
                 p,
                 v,
                 u,
-                first_pos,
-                first_vel,
+                dynamics_rows,
                 obstacles,
                 targets,
                 to_go,
@@ -664,16 +626,17 @@ impl Window {
         for (s, slot) in loaded.obstacles.iter_mut().enumerate() {
             *slot = w.obstacles.get(s).copied();
         }
-        reachable_boxes(&d, &w.state, &lay.envelope, &mut loaded.forward);
+        // The envelope less its margin, open down to where the vehicle already is.
+        let p0 = &w.state.position_m;
+        let inner = lay.envelope.shrunk(lay.envelope_margin_m);
+        let clip = Cuboid {
+            min: inner.min.inf(&p0.sup(&lay.envelope.min)),
+            max: inner.max.sup(&p0.inf(&lay.envelope.max)),
+        };
+        reachable_boxes(&d, &w.state, &clip, &mut loaded.forward);
 
         // Dynamics from x_0.
-        let gain = d.dt_s / d.mass_kg;
-        let (p0, v0) = (w.state.position_m, w.state.velocity_mps);
-        for i in 0..3 {
-            miqp.set_rhs(lay.first_pos[i], p0[i] + d.dt_s * v0[i])?;
-            let rhs = (1.0 - d.drag) * v0[i] - gain * d.gravity_force_n()[i];
-            miqp.set_rhs(lay.first_vel[i], rhs)?;
-        }
+        lay.dynamics_rows.set_start(miqp, &w.state)?;
 
         // Objective data: PEP toward the aim, IFP from u_{-1}, cost-to-go of skipped targets.
         let wts = lay.weights;

@@ -246,12 +246,7 @@ impl FakeFc {
             position_m: setpoint.position_m.into(),
             velocity_mps: setpoint.velocity_mps.into(),
         };
-        let part = Dynamics {
-            dt_s: STATE_DT_S,
-            drag: dynamics.drag * STATE_DT_S / dynamics.dt_s,
-            ..*dynamics
-        };
-        self.state = part.step(&from, &setpoint.force_n.into());
+        self.state = dynamics.advance(&from, &setpoint.force_n.into(), STATE_DT_S);
         self.time_s += STATE_DT_S;
     }
 

@@ -23,8 +23,8 @@ pub use error::{FieldPath, MissionError, Problem};
 #[cfg(feature = "std")]
 pub use file::LoadError;
 pub use spec::{
-    BoxSpec, CameraSpec, GoalSpec, MissionSpec, Name, ObjectSpec, ObjectiveSpec, ObstacleSpec,
-    StartSpec, VehicleSpec,
+    BoxSpec, CameraSpec, FlightPlanSpec, GoalSpec, MissionSpec, Name, ObjectSpec, ObjectiveSpec,
+    ObstacleSpec, StartSpec, VehicleSpec, FLIGHT_PLAN_VERSION,
 };
 #[cfg(feature = "serde")]
 pub use upload::UploadError;
@@ -151,6 +151,7 @@ impl Mission {
                 max: input.max,
             },
             velocity_mps: Bounds3::symmetric(v.speed_max_mps),
+            discretisation: v.discretisation,
         };
         let needed_n = dynamics.hover_input_n().z;
         if input.max.z <= needed_n {
@@ -260,6 +261,9 @@ impl Mission {
             ));
         }
 
+        if let Some(plan) = &s.flight_plan {
+            validate_flight_plan(plan)?;
+        }
         non_negative("objective.w_time", s.objective.w_time)?;
         non_negative("objective.w_energy", s.objective.w_energy)?;
         if s.objective.w_time == 0.0 && s.objective.w_energy == 0.0 {
@@ -296,6 +300,18 @@ impl Mission {
         &self.spec
     }
 
+    /// The flight plan the ground rehearsed, if the mission carries one.
+    pub fn flight_plan(&self) -> Option<&FlightPlanSpec> {
+        self.spec.flight_plan.as_ref()
+    }
+
+    /// This mission carrying `plan` (or none).
+    pub fn with_flight_plan(&self, plan: Option<FlightPlanSpec>) -> Result<Self, MissionError> {
+        let mut spec = self.spec.clone();
+        spec.flight_plan = plan;
+        Mission::new(spec)
+    }
+
     /// The mission's name.
     pub fn name(&self) -> &str {
         &self.spec.name
@@ -325,6 +341,28 @@ impl Mission {
         let spec = self.zone_specs.get(usize::from(index.0))?;
         self.zone_builder(object).zone(index, spec).ok()
     }
+}
+
+fn validate_flight_plan(plan: &FlightPlanSpec) -> Result<(), MissionError> {
+    if plan.version != FLIGHT_PLAN_VERSION {
+        let v = f64::from(plan.version);
+        let known = f64::from(FLIGHT_PLAN_VERSION);
+        return Err(MissionError::at(
+            "flight_plan.version",
+            Problem::OutOfRange {
+                value: v,
+                min: known,
+                max: known,
+            },
+        ));
+    }
+    in_range(
+        "flight_plan.window_targets",
+        f64::from(plan.window_targets),
+        1.0,
+        crate::limits::MAX_WINDOW_TARGETS as f64,
+    )?;
+    non_negative("flight_plan.time_price", plan.time_price).map(|_| ())
 }
 
 fn validate_camera(c: &CameraSpec) -> Result<Camera, MissionError> {

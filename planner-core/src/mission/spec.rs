@@ -5,10 +5,12 @@
 
 use heapless::{String, Vec};
 
+use crate::dynamics::Discretisation;
 use crate::geometry::FaceDir;
 use crate::limits::{
     MAX_FACES, MAX_NAME_BYTES, MAX_OBJECTS, MAX_OBSTACLES, MAX_OBSTACLE_PARTS, MAX_ZONES,
 };
+use crate::sequence::Pricing;
 use crate::zones::ZoneSpec;
 
 /// A name in a mission file.
@@ -84,6 +86,30 @@ pub struct MissionSpec {
     pub goal: GoalSpec,
     /// The weights of eq `SAR_objective`.
     pub objective: ObjectiveSpec,
+    /// How to fly it, as the ground rehearsed it before upload (`host-sim fly` writes it);
+    /// without one, the planner's defaults.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub flight_plan: Option<FlightPlanSpec>,
+}
+
+/// The version of [`FlightPlanSpec`] this build reads.
+pub const FLIGHT_PLAN_VERSION: u16 = 1;
+
+/// The decisions made on the ground before a flight, by rehearsing it on the nominal model
+/// (`planner_core::rehearsal`), for the vehicle to fly with: the route's pricing, the
+/// look-ahead and the price of time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct FlightPlanSpec {
+    /// [`FLIGHT_PLAN_VERSION`].
+    pub version: u16,
+    /// How the visit order is priced.
+    pub route_pricing: Pricing,
+    /// Targets each window looks ahead to.
+    pub window_targets: u8,
+    /// The price of each period of time, in units of the objective.
+    pub time_price: f64,
 }
 
 /// An axis-aligned box by its corners, metres.
@@ -120,6 +146,11 @@ pub struct VehicleSpec {
     pub radius_m: f64,
     /// Extra clearance kept from obstacles and objects beyond the radius, metres.
     pub safety_margin_m: f64,
+    /// How eq `agent_dynamics` samples the vehicle: `"exact"` (the default: the
+    /// zero-order-hold sampling of the continuous vehicle, which a flown vehicle follows) or
+    /// `"paper-euler"` (the paper's rows as printed, for reproducing its figures).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub discretisation: Discretisation,
 }
 
 /// The camera: eq `camera_model` and eq `pd`, and how its zones are made (sec 5.2.1).
