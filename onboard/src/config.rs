@@ -5,8 +5,9 @@ use std::time::Duration;
 
 use clap::Parser;
 use planner_core::horizon::HorizonSettings;
-use planner_core::limits::MAX_WINDOW_STEPS;
+use planner_core::limits::{MAX_WINDOW_STEPS, MAX_WINDOW_TARGETS};
 
+use crate::flight::TrackingBound;
 use crate::link::LinkConfig;
 
 /// `onboard`: the planner process on the vehicle.
@@ -47,6 +48,10 @@ pub struct Cli {
     /// The cost of each step a window target's visit waits.
     #[arg(long, value_name = "C")]
     pub visit_step_cost: Option<f64>,
+    /// Plan each window from the plan's own state while the vehicle is within this many
+    /// metres of it (and 1 m/s); else from the measured state. Below the visit margin.
+    #[arg(long, value_name = "M")]
+    pub replan_error_m: Option<f64>,
 }
 
 /// How onboard runs.
@@ -64,6 +69,8 @@ pub struct Settings {
     pub state_timeout: Duration,
     /// The rolling horizon's settings.
     pub horizon: HorizonSettings,
+    /// How far from the plan the vehicle may be for a window to start from the plan.
+    pub tracking_bound: TrackingBound,
 }
 
 impl Default for Settings {
@@ -76,6 +83,7 @@ impl Default for Settings {
             setpoint_interval: Duration::from_millis(50),
             state_timeout: Duration::from_millis(500),
             horizon: HorizonSettings::default(),
+            tracking_bound: TrackingBound::default(),
         }
     }
 }
@@ -122,8 +130,8 @@ impl TryFrom<Cli> for Settings {
             horizon.window.steps = n;
         }
         if let Some(k) = cli.window_targets {
-            check((1..=16).contains(&k), || {
-                format!("--window-targets {k}: must be in [1, 16]")
+            check((1..=MAX_WINDOW_TARGETS).contains(&k), || {
+                format!("--window-targets {k}: must be in [1, {MAX_WINDOW_TARGETS}]")
             })?;
             horizon.window.targets = k;
         }
@@ -143,7 +151,23 @@ impl TryFrom<Cli> for Settings {
             })?;
             horizon.visit_step_cost = c;
         }
+        let mut tracking_bound = TrackingBound::default();
+        if let Some(m) = cli.replan_error_m {
+            check(m.is_finite() && m >= 0.0, || {
+                format!("--replan-error-m {m}: must be finite and not negative")
+            })?;
+            tracking_bound.position_m = m;
+        }
+        // A vehicle within the bound of a plan that visits a region must be in the region.
+        let margin = horizon.visit_margin_m;
+        check(tracking_bound.position_m < margin, || {
+            format!(
+                "--replan-error-m {}: must be below the visit margin {margin} m",
+                tracking_bound.position_m
+            )
+        })?;
         Ok(Self {
+            tracking_bound,
             mission: cli.mission,
             link: LinkConfig {
                 prefix: cli.prefix,

@@ -17,7 +17,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// The version of this contract; bumped on any change to a type below.
-pub const CONTRACT_VERSION: u16 = 2;
+pub const CONTRACT_VERSION: u16 = 3;
 
 /// A message from a peer built on another contract version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -114,7 +114,7 @@ impl StateFlags {
 /// The vehicle's state, published by the flight controller (50 Hz in host-sim).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::VehicleState/2")]
+#[type_name("searchplan::VehicleState/3")]
 pub struct VehicleState {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
@@ -150,7 +150,7 @@ wire_enum! {
 /// A setpoint, streamed by onboard (20 Hz by default; in lock-step, one per state).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::Setpoint/2")]
+#[type_name("searchplan::Setpoint/3")]
 pub struct Setpoint {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
@@ -221,6 +221,9 @@ wire_enum! {
         SolverOverrun = 4,
         /// The message came from another contract version.
         VersionMismatch = 5,
+        /// The flight is aborted: no progress at the highest escalation
+        /// (`planner_core::progress`). Final: a new mission upload ends it.
+        NoProgress = 6,
     }
 }
 
@@ -243,7 +246,7 @@ wire_enum! {
 /// Onboard's status, published once per planning period and on every change of mode.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::PlannerStatus/2")]
+#[type_name("searchplan::PlannerStatus/3")]
 pub struct PlannerStatus {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
@@ -277,6 +280,16 @@ pub struct PlannerStatus {
     pub pictures_owed: u32,
     /// Pictures refused because too many were unacknowledged (see `onboard::shutter`).
     pub pictures_refused: u32,
+    /// The progress monitor's level (`planner_core::progress::Escalation`): 0 none, 1 the
+    /// price of time raised, 2 the look-ahead raised too, 3 aborted.
+    pub escalation: u8,
+    /// 1 when the last period planned from the plan's own state (the vehicle tracked it
+    /// within the bound), 0 when from the measured state.
+    pub planned_from_plan: u8,
+    /// The route's estimate of the time still needed, seconds.
+    pub time_to_go_s: f64,
+    /// Distance between the measured position and the plan's at the last period, metres.
+    pub tracking_error_m: f64,
 }
 
 impl PlannerStatus {

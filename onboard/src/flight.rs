@@ -7,7 +7,7 @@ use planner_core::bnb::Clock;
 use planner_core::dynamics::State;
 use planner_core::geometry::FaceDir;
 use planner_core::horizon::{
-    look_direction, plan_route, Horizon, HorizonSettings, PlanError, PlanSource, StepReport,
+    look_direction, plan_flight, Horizon, HorizonSettings, PlanError, PlanSource, StepReport,
     Trigger,
 };
 use planner_core::mission::{Mission, StartSpec};
@@ -21,10 +21,45 @@ pub const ARRIVED_SPEED_MPS: f64 = 0.2;
 /// Slack on "the first state with `time_s >= k dT`": FC times are sums of float ticks.
 const PERIOD_SLACK: f64 = 1e-6;
 
+/// How far the vehicle may be from the plan for the next window to be planned from the
+/// plan's own state instead of the measured one (docs/design.md, "Planning where the vehicle
+/// will be").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingBound {
+    /// Position error, metres. Inside the visit margin, so a vehicle within it of a plan
+    /// that visits a region is in the region.
+    pub position_m: f64,
+    /// Velocity error, metres per second.
+    pub velocity_mps: f64,
+}
+
+impl Default for TrackingBound {
+    /// Half the default visit margin of 1 m, and 1 m/s.
+    fn default() -> Self {
+        Self {
+            position_m: 0.1,
+            velocity_mps: 1.0,
+        }
+    }
+}
+
+/// What one planning period did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Period {
+    /// The horizon's report.
+    pub report: StepReport,
+    /// True when the window was planned from the plan's own state.
+    pub from_plan: bool,
+    /// Distance from the measured position to the plan's, metres (0 before the first plan).
+    pub tracking_error_m: f64,
+}
+
 /// A mission with its route planned and its horizon built.
 pub struct Flight {
     mission: Mission,
     horizon: Horizon,
+    settings: HorizonSettings,
+    bound: TrackingBound,
     /// FC time of the plan's first state; `None` before the first period.
     plan_time_s: Option<f64>,
     /// FC time from which the next period is due.
@@ -55,19 +90,23 @@ fn starting_at(mission: &Mission, state: &State) -> Option<Mission> {
 
 impl Flight {
     /// Plans the route of `mission` from `state` (the vehicle's, not the file's start: an
-    /// onboard restarted in flight goes on from where the vehicle is) and builds its
-    /// horizon. The first period is due at once.
+    /// onboard restarted in flight goes on from where the vehicle is) as its flight plan
+    /// says ([`plan_flight`]; `settings` where it has none) and builds its horizon. The first
+    /// period is due at once.
     pub fn start(
         mission: &Mission,
         state: &State,
         settings: HorizonSettings,
+        bound: TrackingBound,
     ) -> Result<Self, PlanError> {
         let mission = starting_at(mission, state).unwrap_or_else(|| mission.clone());
-        let route = plan_route(&mission).map_err(PlanError::Route)?;
+        let (route, settings) = plan_flight(&mission, &settings).map_err(PlanError::Route)?;
         let horizon = Horizon::new(&mission, route, settings).map_err(PlanError::Horizon)?;
         Ok(Self {
             mission,
             horizon,
+            settings,
+            bound,
             plan_time_s: None,
             next_period_s: f64::NEG_INFINITY,
             heading_rad: 0.0,
@@ -89,15 +128,30 @@ impl Flight {
         self.next_period_s = f64::NEG_INFINITY;
     }
 
-    /// One planning period from `state` measured at FC time `time_s`.
+    /// The settings flown with (the flight plan's where the mission carries one).
+    pub fn settings(&self) -> &HorizonSettings {
+        &self.settings
+    }
+
+    /// One planning period from `state` measured at FC time `time_s` (observed already:
+    /// [`Flight::observe`]). The window starts from the plan's own state at `time_s` while
+    /// the vehicle is within the tracking bound of it, so that a vehicle that lags its
+    /// setpoints a little is not replanned from behind every period; else from `state`.
     pub fn period(
         &mut self,
         time_s: f64,
         state: &State,
         clock: &impl Clock,
         budget: Duration,
-    ) -> StepReport {
-        let (_, report) = self.horizon.step(state, clock, budget);
+    ) -> Period {
+        let reference = self.plan_point(time_s).map(|p| p.state);
+        let tracking_error_m = reference.map_or(0.0, |r| (r.position_m - state.position_m).norm());
+        let from_plan = reference.filter(|r| {
+            tracking_error_m <= self.bound.position_m
+                && (r.velocity_mps - state.velocity_mps).norm() <= self.bound.velocity_mps
+        });
+        let origin = from_plan.unwrap_or(*state);
+        let (_, report) = self.horizon.plan_from(&origin, clock, budget);
         let dt = self.mission.dynamics.dt_s;
         // A shifted plan starts one step after the previous one; any other from `state`.
         self.plan_time_s = match (report.source, self.plan_time_s) {
@@ -105,7 +159,11 @@ impl Flight {
             _ => Some(time_s),
         };
         self.next_period_s = ((time_s / dt + PERIOD_SLACK).floor() + 1.0) * dt;
-        report
+        Period {
+            report,
+            from_plan: from_plan.is_some(),
+            tracking_error_m,
+        }
     }
 
     /// A state: marks the targets it is in as visited and returns their triggers. Onboard
@@ -174,6 +232,11 @@ impl Flight {
     /// True when every target is visited.
     pub fn is_searched(&self) -> bool {
         self.horizon.is_searched()
+    }
+
+    /// How far the progress monitor has escalated.
+    pub fn escalation(&self) -> planner_core::progress::Escalation {
+        self.horizon.escalation()
     }
 
     /// True when the mission is done at `state`: every target visited, in the goal, slow.

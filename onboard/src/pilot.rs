@@ -8,8 +8,9 @@ use core::time::Duration;
 use nalgebra::Vector3;
 use planner_core::bnb::{Clock, StdClock};
 use planner_core::dynamics::State;
-use planner_core::horizon::{HorizonSettings, PlanSource, StepReport};
+use planner_core::horizon::{HorizonSettings, PlanSource};
 use planner_core::mission::Mission;
+use planner_core::progress::Escalation;
 use planner_core::window::WindowPlan;
 
 use crate::config::Settings;
@@ -17,7 +18,7 @@ use crate::contract::{
     check_version, HoldReason, PlanSourceCode, PlannerMode, PlannerStatus, Setpoint, SetpointMode,
     StateFlags, UploadFrame, UploadReply, VehicleState, CONTRACT_VERSION, UPLOAD_ID_BYTES,
 };
-use crate::flight::Flight;
+use crate::flight::{Flight, Period, TrackingBound};
 use crate::log::log;
 use crate::safety::check_state;
 use crate::setpoint::{holding, setpoint};
@@ -37,6 +38,7 @@ struct Seen {
 /// The onboard state machine.
 pub struct Pilot {
     horizon_settings: HorizonSettings,
+    tracking_bound: TrackingBound,
     budget_share: f64,
     state_timeout: Duration,
     clock: StdClock,
@@ -58,9 +60,11 @@ pub struct Pilot {
     last_good: Option<State>,
     lock_step: bool,
     hold: Option<HoldReason>,
+    /// Where the vehicle was when the flight was aborted (it holds there).
+    aborted_at: Option<Vector3<f64>>,
     /// Where the vehicle was when the mission was done.
     landed_at: Option<Vector3<f64>>,
-    last_report: Option<StepReport>,
+    last_period: Option<Period>,
     last_overrun: bool,
     periods: u64,
     deadline_misses: u32,
@@ -89,12 +93,13 @@ impl Pilot {
     pub fn new(settings: &Settings, mission: Option<Mission>) -> Self {
         let mut pilot = Self {
             horizon_settings: settings.horizon,
+            tracking_bound: settings.tracking_bound,
             budget_share: settings.budget_share,
             state_timeout: settings.state_timeout,
             clock: StdClock::new(),
             setpoint_interval: settings.setpoint_interval,
             last_setpoint_wall: Duration::ZERO,
-            frozen_plan: WindowPlan::with_capacity(settings.horizon.window),
+            frozen_plan: WindowPlan::with_capacity(settings.horizon.window_capacity()),
             ready_since: Duration::ZERO,
             pending: mission,
             flight: None,
@@ -103,8 +108,9 @@ impl Pilot {
             last_good: None,
             lock_step: false,
             hold: None,
+            aborted_at: None,
             landed_at: None,
-            last_report: None,
+            last_period: None,
             last_overrun: false,
             periods: 0,
             deadline_misses: 0,
@@ -196,7 +202,7 @@ impl Pilot {
             let Some(mission) = self.pending.take() else {
                 return;
             };
-            match Flight::start(&mission, state, self.horizon_settings) {
+            match Flight::start(&mission, state, self.horizon_settings, self.tracking_bound) {
                 Ok(flight) => {
                     log!(
                         "t={time_s:.1}s mission {}: route of {} targets from ({:.1}, {:.1}, {:.1})",
@@ -206,7 +212,8 @@ impl Pilot {
                         state.position_m.y,
                         state.position_m.z
                     );
-                    self.flight = Some(flight);
+                    log!("mission {}: {}", mission.name(), FlownWith(&flight));
+                    self.fly(flight);
                 }
                 Err(e) => {
                     log!("mission {} cannot be flown: {e}", mission.name());
@@ -217,11 +224,14 @@ impl Pilot {
         let Some(flight) = self.flight.as_mut() else {
             return;
         };
-        if let Some(reason) = self.hold.take() {
+        // An abort is final for the mission (a new upload ends it); other holds end with a
+        // good state.
+        if let Some(reason) = self.hold.filter(|r| *r != HoldReason::NoProgress) {
+            self.hold = None;
             log!("t={time_s:.1}s good state again after {reason:?}: resuming from here");
             flight.replan_now();
         }
-        if self.landed_at.is_some() {
+        if self.landed_at.is_some() || self.aborted_at.is_some() {
             return;
         }
         for trigger in flight.observe(state) {
@@ -281,7 +291,9 @@ impl Pilot {
             frozen,
             stream,
         );
-        let report = flight.period(time_s, state, &clock, budget);
+        let escalation_before = flight.escalation();
+        let period = flight.period(time_s, state, &clock, budget);
+        let report = period.report;
         let streamed = clock.streamed();
         let after = clock.state();
         self.last_setpoint_wall = after.last_sent;
@@ -297,7 +309,7 @@ impl Pilot {
         self.deadline_misses += u32::from(overrun);
         self.fallbacks += u32::from(report.source != PlanSource::Optimal);
         self.last_overrun = overrun;
-        self.last_report = Some(report);
+        self.last_period = Some(period);
         self.status_due = true;
         let source = match report.source {
             PlanSource::Optimal => "optimal",
@@ -306,16 +318,38 @@ impl Pilot {
             PlanSource::Braking => "braking",
         };
         let (visited, total) = (flight.visited(), flight.total());
+        let patience = flight.settings().progress.patience_periods;
         log!(
-            "t={time_s:.1}s period {} {} {visited}/{total} solve {:.1}ms {source} nodes {} gap {:.3}{}{}",
+            "t={time_s:.1}s period {} {} {visited}/{total} solve {:.1}ms {source} nodes {} gap {:.3} from {} (off {:.2} m) to go {:.1}s{}{}",
             self.periods,
             mode_name(self.mode()),
             report.solve_time.as_secs_f64() * 1e3,
             report.nodes,
             gap(&report.source),
+            if period.from_plan { "plan" } else { "state" },
+            period.tracking_error_m,
+            report.time_to_go_s,
             if overrun { " OVERRUN" } else { "" },
             Streamed(streamed)
         );
+        if report.escalation != escalation_before {
+            log!(
+                "t={time_s:.1}s no progress for {patience} periods at {visited}/{total}, {:.1}s to go: escalation {}",
+                report.time_to_go_s,
+                report.escalation.name()
+            );
+        }
+        if report.escalation == Escalation::Aborted {
+            self.aborted_at = Some(state.position_m);
+            self.enter_hold(HoldReason::NoProgress);
+        }
+    }
+
+    /// Flies `flight` from now: the plan copied during solves gets the flight's capacity
+    /// (allocated here, once per mission).
+    fn fly(&mut self, flight: Flight) {
+        self.frozen_plan = WindowPlan::with_capacity(flight.settings().window_capacity());
+        self.flight = Some(flight);
     }
 
     fn enter_hold(&mut self, reason: HoldReason) {
@@ -363,7 +397,10 @@ impl Pilot {
     fn setpoint_at(&mut self, time_s: f64) -> Option<Setpoint> {
         let dynamics = self.mission()?.dynamics;
         let (mode, point) = match (self.hold, self.landed_at, self.last_good) {
-            (Some(_), _, Some(good)) => (SetpointMode::Hold, holding(good.position_m, &dynamics)),
+            (Some(_), _, Some(good)) => {
+                let at = self.aborted_at.unwrap_or(good.position_m);
+                (SetpointMode::Hold, holding(at, &dynamics))
+            }
             (Some(_), _, None) => return None,
             (None, Some(at), _) => (SetpointMode::Land, holding(at, &dynamics)),
             (None, None, _) => (
@@ -408,19 +445,26 @@ impl Pilot {
         };
         let reply = UploadReply::accept(frame.id, mission.name());
         match self.last_good {
-            Some(state) => match Flight::start(&mission, &state, self.horizon_settings) {
-                Ok(flight) => {
-                    self.flight = Some(flight);
-                    self.pending = None;
+            Some(state) => {
+                match Flight::start(&mission, &state, self.horizon_settings, self.tracking_bound) {
+                    Ok(flight) => {
+                        log!("upload {}: {}", frame.id, FlownWith(&flight));
+                        self.fly(flight);
+                        self.pending = None;
+                    }
+                    Err(e) => return refuse(e.to_string()),
                 }
-                Err(e) => return refuse(e.to_string()),
-            },
+            }
             None => {
                 self.flight = None;
                 self.pending = Some(mission);
             }
         }
         self.landed_at = None;
+        self.aborted_at = None;
+        if self.hold == Some(HoldReason::NoProgress) {
+            self.hold = None;
+        }
         self.last_overrun = false;
         log!("upload {} accepted: mission {}", frame.id, reply.text());
         self.note_mode();
@@ -449,7 +493,8 @@ impl Pilot {
 
     /// The status now (its sequence is that of the last status taken).
     pub fn status(&self) -> PlannerStatus {
-        let report = self.last_report.as_ref();
+        let period = self.last_period.as_ref();
+        let report = period.map(|p| &p.report);
         let (visited, total) = self
             .flight
             .as_ref()
@@ -478,6 +523,15 @@ impl Pilot {
             fallbacks: self.fallbacks,
             pictures_owed: self.shutter.queued() as u32,
             pictures_refused: self.shutter.refused(),
+            escalation: match report.map_or(Escalation::None, |r| r.escalation) {
+                Escalation::None => 0,
+                Escalation::TimePriceRaised => 1,
+                Escalation::LookAheadRaised => 2,
+                Escalation::Aborted => 3,
+            },
+            planned_from_plan: u8::from(period.is_some_and(|p| p.from_plan)),
+            time_to_go_s: report.map_or(f64::INFINITY, |r| r.time_to_go_s),
+            tracking_error_m: period.map_or(0.0, |p| p.tracking_error_m),
         }
     }
 
@@ -496,6 +550,30 @@ impl Pilot {
             s.pictures_owed,
             s.pictures_refused
         );
+    }
+}
+
+/// What a flight flies with, for the log: the flight plan's origin and its settings.
+struct FlownWith<'a>(&'a Flight);
+
+impl core::fmt::Display for FlownWith<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let s = self.0.settings();
+        let origin = if self.0.mission().flight_plan().is_some() {
+            "the mission's flight plan"
+        } else {
+            "onboard's defaults"
+        };
+        let pricing = self
+            .0
+            .mission()
+            .flight_plan()
+            .map_or("sustained", |p| p.route_pricing.name());
+        write!(
+            f,
+            "flown with {origin}: {pricing} order, {} targets ahead, {} per step of time",
+            s.window.targets, s.visit_step_cost
+        )
     }
 }
 

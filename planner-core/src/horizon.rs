@@ -29,7 +29,8 @@ use crate::bnb::{BnbError, BnbSettings, BranchAndBound, Clock, Limits, Status};
 use crate::dynamics::{Dynamics, State};
 use crate::geometry::{Cuboid, FaceDir, Point};
 use crate::mission::Mission;
-use crate::sequence::{Airspace, SequenceError, SequenceProblem, TravelModel};
+use crate::progress::{Escalation, ProgressMonitor, ProgressSettings};
+use crate::sequence::{Airspace, Pricing, SequenceError, SequenceProblem, TravelModel};
 use crate::window::{
     Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
 };
@@ -149,6 +150,26 @@ pub fn plan_route_priced(mission: &Mission, model: TravelModel) -> Result<Route,
     })
 }
 
+/// The route and settings `mission` is flown with: as its flight plan says (the route's
+/// pricing, the look-ahead and the price of time the ground rehearsed,
+/// [`crate::rehearsal`]), `settings` for everything else and when it carries none.
+pub fn plan_flight(
+    mission: &Mission,
+    settings: &HorizonSettings,
+) -> Result<(Route, HorizonSettings), RouteError> {
+    let mut settings = *settings;
+    let pricing = match mission.flight_plan() {
+        Some(plan) => {
+            settings.window.targets = usize::from(plan.window_targets);
+            settings.visit_step_cost = plan.time_price;
+            plan.route_pricing
+        }
+        None => Pricing::Sustained,
+    };
+    let route = plan_route_priced(mission, pricing.model(&mission.dynamics))?;
+    Ok((route, settings))
+}
+
 /// How the rolling horizon is run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HorizonSettings {
@@ -183,6 +204,22 @@ pub struct HorizonSettings {
     /// indifferent to when it visits once near the aim, and a vehicle at rest one metre from
     /// a region stays there, its visit planned a step later every period.
     pub visit_step_cost: f64,
+    /// How far inside the flight envelope (ground, ceiling, world walls) every planned
+    /// position stays, metres ([`Window::set_envelope_margin`]).
+    pub envelope_margin_m: f64,
+    /// The progress monitor's patience and escalation ([`crate::progress`]).
+    pub progress: ProgressSettings,
+}
+
+impl HorizonSettings {
+    /// The window as built: one target slot more than [`WindowConfig::targets`], kept free
+    /// for [`Escalation::LookAheadRaised`] so that escalating allocates nothing.
+    pub fn window_capacity(&self) -> WindowConfig {
+        WindowConfig {
+            targets: self.window.targets + 1,
+            ..self.window
+        }
+    }
 }
 
 impl Default for HorizonSettings {
@@ -198,8 +235,10 @@ impl Default for HorizonSettings {
             max_nodes: 20_000,
             skip_cost: 1e5,
             min_path_weight: 0.05,
-            visit_margin_m: 1.0,
+            visit_margin_m: 0.15,
             visit_step_cost: 300.0,
+            envelope_margin_m: 0.5,
+            progress: ProgressSettings::default(),
         }
     }
 }
@@ -249,6 +288,12 @@ pub struct StepReport {
     /// Solids in reach that did not fit the window's obstacle slots (the farthest are
     /// left out; a mission should never see this above zero).
     pub solids_left_out: usize,
+    /// The route's estimate of the time still needed from the planning state, seconds
+    /// ([`Horizon::time_to_go_s`]).
+    pub time_to_go_s: f64,
+    /// How far the progress monitor has escalated; at [`Escalation::Aborted`] the input
+    /// brakes to a hold and the flight is over.
+    pub escalation: Escalation,
 }
 
 /// Why the horizon could not be set up.
@@ -320,6 +365,13 @@ pub struct Horizon {
     /// Indices into `solids`, sorted by distance each period.
     by_distance: Vec<usize>,
     last_input_n: Vector3<f64>,
+    /// The time from each target through the rest of the route to the goal, seconds.
+    tail_s: Vec<f64>,
+    monitor: ProgressMonitor,
+    /// Targets a window looks ahead to now (the settings', or one more when escalated).
+    look_ahead: usize,
+    /// The price of time now (the settings', or raised when escalated).
+    time_price: f64,
 }
 
 impl Horizon {
@@ -335,7 +387,7 @@ impl Horizon {
             time_to_go: settings.visit_step_cost / mission.dynamics.dt_s,
         };
         let mut window = Window::new(
-            settings.window,
+            settings.window_capacity(),
             &mission.dynamics,
             &mission.envelope,
             weights,
@@ -351,6 +403,7 @@ impl Horizon {
             to_go: mission.goal.region,
         };
         window.update(&hold).map_err(HorizonError::Window)?;
+        window.set_envelope_margin(settings.envelope_margin_m);
         let mut bnb =
             BranchAndBound::new(window.miqp(), settings.bnb).map_err(HorizonError::Solver)?;
         for (var, priority) in window.branch_priorities() {
@@ -359,21 +412,33 @@ impl Horizon {
         }
         let n_targets = route.targets.len();
         let solids = inflated_solids(mission);
+        let model = TravelModel::new(&mission.dynamics);
+        let tail_s = route_tail_s(
+            &route,
+            &mission.goal.region,
+            &model,
+            &solids,
+            mission.envelope,
+        );
         Ok(Self {
+            tail_s,
+            monitor: ProgressMonitor::new(settings.progress),
+            look_ahead: settings.window.targets,
+            time_price: settings.visit_step_cost,
             by_distance: (0..solids.len()).collect(),
             settings,
             dynamics: mission.dynamics,
             goal: mission.goal.region,
             envelope: mission.envelope,
-            model: TravelModel::new(&mission.dynamics),
+            model,
             solids,
             incumbent: vec![0.0; window.miqp().num_vars()],
-            plan: WindowPlan::with_capacity(settings.window),
+            plan: WindowPlan::with_capacity(settings.window_capacity()),
             has_plan: false,
             window,
             bnb,
             visited: vec![false; n_targets],
-            targets: Vec::with_capacity(settings.window.targets),
+            targets: Vec::with_capacity(settings.window_capacity().targets),
             obstacles: Vec::with_capacity(settings.window.obstacles),
             triggers: Vec::with_capacity(n_targets),
             last_input_n: mission.dynamics.hover_input_n(),
@@ -413,15 +478,69 @@ impl Horizon {
     }
 
     /// One period: from the measured `state`, the input to apply now. The solve stops at
-    /// `clock.now() + budget`.
+    /// `clock.now() + budget`. [`Horizon::observe`] of `state`, then [`Horizon::plan_from`] it.
     pub fn step(
         &mut self,
         state: &State,
         clock: &impl Clock,
         budget: Duration,
     ) -> (Vector3<f64>, StepReport) {
-        let start = clock.now();
         self.observe(state);
+        self.plan_from(state, clock, budget)
+    }
+
+    /// The route's estimate of the time still needed from `state`, seconds: the travel
+    /// model's time to the first unvisited target, then along the route to the goal (to the
+    /// goal itself once every target is visited).
+    pub fn time_to_go_s(&self, state: &State) -> f64 {
+        let airspace = Airspace::new(&self.solids, self.envelope);
+        let p = state.position_m;
+        match self.visited.iter().position(|&v| !v) {
+            Some(j) => {
+                let first = self.route.targets[j].region.center();
+                self.model.leg_time_s(&p, &first, &airspace) + self.tail_s[j]
+            }
+            None => self.model.leg_time_s(&p, &self.goal.center(), &airspace),
+        }
+    }
+
+    /// How far the progress monitor has escalated.
+    pub fn escalation(&self) -> Escalation {
+        self.monitor.level()
+    }
+
+    /// One period planned from `origin`, without observing it: the measured state, or the
+    /// plan's own state at this instant while the vehicle tracks it (the caller observes the
+    /// measured states for visits). The progress monitor sees the period first
+    /// ([`crate::progress`]) and its level sets the price of time and the look-ahead; once it
+    /// aborts, every period brakes to a hold.
+    pub fn plan_from(
+        &mut self,
+        origin: &State,
+        clock: &impl Clock,
+        budget: Duration,
+    ) -> (Vector3<f64>, StepReport) {
+        let start = clock.now();
+        let state = origin;
+        let time_to_go_s = self.time_to_go_s(state);
+        let escalation = self.escalate(time_to_go_s, state);
+        if escalation == Escalation::Aborted {
+            self.brake(state);
+            let u = self.plan.inputs_n[0];
+            self.last_input_n = u;
+            let report = StepReport {
+                source: PlanSource::Braking,
+                nodes: 0,
+                qp_solves: 0,
+                solve_time: clock.now().saturating_sub(start),
+                free_binaries: 0,
+                window_error: false,
+                solids_left_out: 0,
+                time_to_go_s,
+                escalation,
+            };
+            return (u, report);
+        }
         let beyond = self.load_targets(state);
         let solids_left_out = self.load_obstacles(state);
         let to_go = self.toward(state, &beyond);
@@ -451,6 +570,8 @@ impl Horizon {
             free_binaries: 0,
             window_error: updated.is_err(),
             solids_left_out,
+            time_to_go_s,
+            escalation,
         };
         // The previous plan moved on by one step: the incumbent, and the fallback.
         if self.has_plan {
@@ -476,6 +597,23 @@ impl Horizon {
         let u = self.plan.inputs_n[0];
         self.last_input_n = u;
         (u, report)
+    }
+
+    /// Feeds the period to the progress monitor and applies its level: the price of time
+    /// raised, one more target looked ahead to. Returns the level.
+    fn escalate(&mut self, time_to_go_s: f64, state: &State) -> Escalation {
+        let holding = self.holds_goal(state);
+        let level = self.monitor.observe(self.visited(), time_to_go_s, holding);
+        let s = &self.settings;
+        self.time_price = if level >= Escalation::TimePriceRaised {
+            s.visit_step_cost * s.progress.time_price_factor
+        } else {
+            s.visit_step_cost
+        };
+        self.look_ahead = s.window.targets + usize::from(level >= Escalation::LookAheadRaised);
+        self.window
+            .set_time_to_go_weight(self.time_price / self.dynamics.dt_s);
+        level
     }
 
     /// Solves the loaded window from the shifted previous plan; on success `plan` holds the
@@ -527,7 +665,7 @@ impl Horizon {
         true
     }
 
-    /// Where the window's cost-to-go pulls toward `region` (DESIGN.md §4): the region itself,
+    /// Where the window's cost-to-go pulls toward `region` (docs/design.md §4): the region itself,
     /// or, when the way there is blocked, a box of [`CORNER_REACHED_M`] around the first
     /// corner of the obstacle-aware detour the route's travel model flies (a pull straight at
     /// a target behind a wall would leave the vehicle hovering at the wall). The path error
@@ -602,7 +740,7 @@ impl Horizon {
             let planned = region.shrunk(self.settings.visit_margin_m);
             let to = region.center();
             elapsed_s += self.model.leg_time_s(&from, &to, &airspace);
-            if elapsed_s > horizon_s || self.targets.len() == self.settings.window.targets {
+            if elapsed_s > horizon_s || self.targets.len() == self.look_ahead {
                 return planned;
             }
             let is_goal = region == self.goal;
@@ -643,7 +781,7 @@ impl Horizon {
     fn optional(&self) -> TargetMode {
         TargetMode::Optional {
             skip_cost: self.settings.skip_cost,
-            step_cost: self.settings.visit_step_cost,
+            step_cost: self.time_price,
         }
     }
 
@@ -651,7 +789,7 @@ impl Horizon {
     fn held(&self) -> TargetMode {
         TargetMode::Hold {
             skip_cost: self.settings.skip_cost,
-            step_cost: self.settings.visit_step_cost,
+            step_cost: self.time_price,
         }
     }
 
@@ -669,6 +807,28 @@ impl Horizon {
         self.plan.visits.iter_mut().for_each(|v| *v = None);
         self.has_plan = false;
     }
+}
+
+/// The time from each target of `route` through the rest of it to `goal`, by `model`
+/// around `solids`, seconds.
+fn route_tail_s(
+    route: &Route,
+    goal: &Cuboid,
+    model: &TravelModel,
+    solids: &[Cuboid],
+    envelope: Cuboid,
+) -> Vec<f64> {
+    let airspace = Airspace::new(solids, envelope);
+    let mut tail = vec![0.0; route.targets.len()];
+    let mut next = goal.center();
+    let mut after = 0.0;
+    for (i, t) in route.targets.iter().enumerate().rev() {
+        let here = t.region.center();
+        after += model.leg_time_s(&here, &next, &airspace);
+        tail[i] = after;
+        next = here;
+    }
+    tail
 }
 
 /// The look direction for a face: along its inward normal.

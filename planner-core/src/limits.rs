@@ -20,6 +20,8 @@ pub const MAX_CUBES_PER_ZONE: usize = 96;
 pub const MAX_HORIZON_STEPS: usize = 1000;
 /// Steps of one rolling-horizon window `N`.
 pub const MAX_WINDOW_STEPS: usize = 30;
+/// Most target slots a window is given (the next targets in visit order).
+pub const MAX_WINDOW_TARGETS: usize = 16;
 /// Bytes of a name in a mission file.
 pub const MAX_NAME_BYTES: usize = 32;
 /// Bytes of a postcard-encoded mission upload.

@@ -31,6 +31,7 @@
 //! the one-face missions, 15-25 s for the paper's 36 cells, release build; `cargo bench
 //! --bench rehearsal`).
 
+use core::sync::atomic::{AtomicUsize, Ordering};
 use core::time::Duration;
 
 use nalgebra::Vector3;
@@ -38,9 +39,9 @@ use nalgebra::Vector3;
 use crate::bnb::Clock;
 use crate::dynamics::State;
 use crate::horizon::{plan_route_priced, Horizon, HorizonError, HorizonSettings, PlanError, Route};
-use crate::mission::Mission;
+use crate::mission::{FlightPlanSpec, Mission, FLIGHT_PLAN_VERSION};
 use crate::reference::path_and_input_penalties;
-use crate::sequence::TravelModel;
+use crate::sequence::Pricing;
 
 /// Speed below which a nominal flight that holds the goal has come to rest, and ends,
 /// metres per second.
@@ -56,34 +57,6 @@ impl Clock for FrozenClock {
     }
 }
 
-/// How the sequencer priced a candidate's order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Pricing {
-    /// [`TravelModel::new`]: sinks at the sustained descent speed.
-    Sustained,
-    /// [`TravelModel::ending_at_rest`]: every leg brakes to rest.
-    EndingAtRest,
-}
-
-impl Pricing {
-    /// The travel model of `mission` this pricing orders by.
-    pub fn model(self, mission: &Mission) -> TravelModel {
-        let model = TravelModel::new(&mission.dynamics);
-        match self {
-            Pricing::Sustained => model,
-            Pricing::EndingAtRest => model.ending_at_rest(),
-        }
-    }
-
-    /// A short name, for reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            Pricing::Sustained => "sustained",
-            Pricing::EndingAtRest => "ending-at-rest",
-        }
-    }
-}
-
 /// One way to fly a mission: a route and the rolling horizon's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Candidate {
@@ -93,6 +66,19 @@ pub struct Candidate {
     pub route: Route,
     /// The rolling horizon's settings.
     pub settings: HorizonSettings,
+}
+
+impl Candidate {
+    /// The flight plan that flies this candidate on board ([`crate::horizon::plan_flight`]).
+    pub fn flight_plan(&self) -> FlightPlanSpec {
+        FlightPlanSpec {
+            version: FLIGHT_PLAN_VERSION,
+            route_pricing: self.pricing,
+            // The look-ahead is at most one more than the settings' (a u8 by far).
+            window_targets: u8::try_from(self.settings.window.targets).unwrap_or(u8::MAX),
+            time_price: self.settings.visit_step_cost,
+        }
+    }
 }
 
 /// What a rehearsal of one candidate flew.
@@ -189,6 +175,43 @@ pub fn rehearse(
     })
 }
 
+/// Rehearses each of `candidates` ([`rehearse`]), spread over the machine's cores (at most
+/// one thread per candidate); the results in the order of `candidates`, the same on any
+/// number of cores (each rehearsal is deterministic on its own).
+fn rehearse_all(
+    mission: &Mission,
+    candidates: &[Candidate],
+    max_steps: usize,
+) -> Vec<Result<Rehearsal, HorizonError>> {
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .clamp(1, candidates.len().max(1));
+    let next = AtomicUsize::new(0);
+    let mut done: Vec<(usize, Result<Rehearsal, HorizonError>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut mine = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(c) = candidates.get(i) else {
+                            return mine;
+                        };
+                        mine.push((i, rehearse(mission, c, max_steps)));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            // A worker that panicked took its candidates with it; they are left out.
+            .flat_map(|w| w.join().unwrap_or_default())
+            .collect()
+    });
+    done.sort_by_key(|(i, _)| *i);
+    done.into_iter().map(|(_, r)| r).collect()
+}
+
 /// Rounds of rehearsal at most, each at twice the last one's price of time: the last at 8
 /// times the settings' `visit_step_cost`.
 pub const TIME_PRICE_ROUNDS: u32 = 4;
@@ -204,7 +227,7 @@ pub fn choose(
     max_steps: usize,
 ) -> Result<Choice, PlanError> {
     let route = |pricing: Pricing| {
-        plan_route_priced(mission, pricing.model(mission)).map_err(PlanError::Route)
+        plan_route_priced(mission, pricing.model(&mission.dynamics)).map_err(PlanError::Route)
     };
     let sustained = route(Pricing::Sustained)?;
     let at_rest = route(Pricing::EndingAtRest)?;
@@ -231,24 +254,32 @@ pub fn choose(
         time_price: c.settings.visit_step_cost,
         rehearsal,
     };
-    let first = candidate(shapes[0], 0);
-    let flown = rehearse(mission, &first, max_steps).map_err(PlanError::Horizon)?;
-    let mut rehearsals = vec![rehearsed(&first, flown)];
-    let (mut chosen, mut chosen_index) = (first, 0);
     // G_3: the goal by the latest step of its window.
     let by_deadline = |r: &Rehearsal| {
         r.goal_step
             .is_some_and(|s| s <= usize::from(mission.goal.latest_step))
     };
+    let round_of = |round: u32| -> Vec<(Candidate, Result<Rehearsal, HorizonError>)> {
+        let candidates: Vec<Candidate> = shapes.iter().map(|&s| candidate(s, round)).collect();
+        let flown = rehearse_all(mission, &candidates, max_steps);
+        candidates.into_iter().zip(flown).collect()
+    };
+    let mut round_0 = round_of(0);
+    // The first shape (`shapes` starts with it) is the unrehearsed flight: its errors are
+    // the mission's.
+    let (first, first_flown) = round_0.remove(0);
+    let mut flown = round_0.into_iter();
+    let mut rehearsals = vec![rehearsed(&first, first_flown.map_err(PlanError::Horizon)?)];
+    let (mut chosen, mut chosen_index) = (first, 0);
     for round in 0..TIME_PRICE_ROUNDS {
-        if round > 0 && by_deadline(&rehearsals[chosen_index].rehearsal) {
-            break;
+        if round > 0 {
+            if by_deadline(&rehearsals[chosen_index].rehearsal) {
+                break;
+            }
+            flown = round_of(round).into_iter();
         }
-        for &shape in shapes.iter().skip(usize::from(round == 0)) {
-            let c = candidate(shape, round);
-            let Ok(r) = rehearse(mission, &c, max_steps) else {
-                continue;
-            };
+        for (c, r) in flown.by_ref() {
+            let Ok(r) = r else { continue };
             rehearsals.push(rehearsed(&c, r));
             if r.beats(&rehearsals[chosen_index].rehearsal) {
                 (chosen, chosen_index) = (c, rehearsals.len() - 1);

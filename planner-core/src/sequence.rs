@@ -1,5 +1,5 @@
 //! Visit order of the zone cubes: an open path from the start through every target to the
-//! goal, priced in travel time under the vehicle's limits (DESIGN.md §3, §4).
+//! goal, priced in travel time under the vehicle's limits (docs/design.md §3, §4).
 //!
 //! The paper never computes a visiting order: in Program P2 the binaries `z_tci` of the 3D
 //! search constraints S_1..S_4 say *when* the vehicle is inside cuboid `c` of zone `i`, so
@@ -150,6 +150,38 @@ type Waypoints = Vec<Point, 2>;
 
 /// Nodes of a path: the targets, the start and the goal.
 type NodePath = Vec<u16, { MAX_TARGETS + 2 }>;
+
+/// How the sequencer prices the legs of a route's order: which [`TravelModel`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Pricing {
+    /// [`TravelModel::new`]: sinks at the sustained descent speed.
+    #[default]
+    Sustained,
+    /// [`TravelModel::ending_at_rest`]: every leg brakes to rest.
+    EndingAtRest,
+}
+
+impl Pricing {
+    /// The travel model of `dynamics` this pricing orders by.
+    pub fn model(self, dynamics: &Dynamics) -> TravelModel {
+        let model = TravelModel::new(dynamics);
+        match self {
+            Pricing::Sustained => model,
+            Pricing::EndingAtRest => model.ending_at_rest(),
+        }
+    }
+
+    /// A short name, for reports (the mission file's spelling).
+    pub fn name(self) -> &'static str {
+        match self {
+            Pricing::Sustained => "sustained",
+            Pricing::EndingAtRest => "ending-at-rest",
+        }
+    }
+}
 
 /// How fast the vehicle can travel along each axis, from the bounds of eq `agent_dynamics`.
 #[derive(Debug, Clone, Copy, PartialEq)]

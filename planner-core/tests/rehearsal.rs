@@ -6,7 +6,8 @@ use core::time::Duration;
 use planner_core::bnb::StdClock;
 use planner_core::horizon::{plan_route_priced, Horizon, HorizonSettings};
 use planner_core::mission::Mission;
-use planner_core::rehearsal::{choose, rehearse, Pricing, Rehearsal, Rehearsed, TIME_PRICE_ROUNDS};
+use planner_core::rehearsal::{choose, rehearse, Rehearsal, Rehearsed, TIME_PRICE_ROUNDS};
+use planner_core::sequence::Pricing;
 
 fn mission(name: &str) -> Mission {
     Mission::load(format!(
@@ -73,7 +74,7 @@ fn the_candidate_kept_is_the_best_rehearsed_and_flies_as_rehearsed() {
 fn on_one_face_the_model_ending_at_rest_climbs_the_rows_as_a_snake() {
     for name in ["paper-face-front", "paper-face-above"] {
         let m = mission(name);
-        let route = plan_route_priced(&m, Pricing::EndingAtRest.model(&m)).unwrap();
+        let route = plan_route_priced(&m, Pricing::EndingAtRest.model(&m.dynamics)).unwrap();
         let centres: Vec<_> = route.targets.iter().map(|t| t.region.center()).collect();
         // Each leg moves one cell along a row or one row up or down, never diagonally: a
         // snake, which changes its vertical direction at most once.

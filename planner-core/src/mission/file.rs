@@ -35,6 +35,12 @@ impl Mission {
         Mission::new(spec).map_err(LoadError::Invalid)
     }
 
+    /// The mission as a mission file: [`Mission::from_toml_str`] of it gives it back (floats
+    /// are written shortest-round-trip).
+    pub fn to_toml_string(&self) -> Result<String, toml::ser::Error> {
+        toml::to_string(self.spec())
+    }
+
     /// Reads, parses and validates a mission file.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, LoadError> {
         let text = std::fs::read_to_string(path).map_err(LoadError::Io)?;
