@@ -1,4 +1,4 @@
-//! The judge of a flight (DESIGN.md §6): from the flown samples and the mission alone, was
+//! The judge of a flight (docs/design.md §8): from the flown samples and the mission alone, was
 //! every face searched, was anything hit, were the bounds kept, was the goal reached, and at
 //! what cost in time and energy.
 //!
@@ -228,7 +228,7 @@ pub struct GoalVerdict {
     pub held_from_step: Option<u32>,
     /// True when the vehicle is in the region from a step no later than `T` to the end:
     /// the product's reading of eq G_3 (reach the goal after the search and hold there;
-    /// G_3 alone would let a flight touch the goal early and leave, DESIGN.md §3).
+    /// G_3 alone would let a flight touch the goal early and leave, docs/design.md §3).
     pub held_by_deadline: bool,
 }
 

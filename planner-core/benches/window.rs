@@ -1,5 +1,5 @@
 //! Criterion medians of one window solve, proven optimal from scratch (no incumbent) with the
-//! window's structure and the default limits: the anchor window of DESIGN.md §7 at
+//! window's structure and the default limits: the anchor window of docs/design.md §9 at
 //! N = 10, 15, 20 and windows from the paper's missions (see `cases`).
 //!
 //! ```text

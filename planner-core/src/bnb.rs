@@ -12,7 +12,7 @@
 //!   every node with the node's fixings (it may fix more binaries and tighten bounds and
 //!   big-M coefficients, all data), a rounding heuristic offered every relaxation, group
 //!   branching and the preferred child. A rolling-horizon window ([`crate::window::Window`])
-//!   is one; with it the anchor window of DESIGN.md §7 is proven optimal in 7 to 11 nodes
+//!   is one; with it the anchor window of docs/design.md §9 is proven optimal in 7 to 11 nodes
 //!   instead of thousands.
 //! - **Node selection.** Depth-first while there is no incumbent, taking first the child the
 //!   structure prefers (by default the side the relaxation value rounds to), so a dive finds a

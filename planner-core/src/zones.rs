@@ -7,7 +7,7 @@
 //! whole object (constraints S_1..S_4).
 //!
 //! The interior region is where the paper's "interior cube" was, but sized so that the
-//! coverage is *guaranteed*, not averaged (DESIGN.md §3): from a point at distance `s` the
+//! coverage is *guaranteed*, not averaged (docs/design.md §3): from a point at distance `s` the
 //! footprint overhangs a cell of side `c` by `(r(s) - c) / 2` on each side, so the region is
 //! the box `s in [s_near, s_far]`, lateral half-width `(r(s_near) - c) / 2` around the cell
 //! centre. From any point in it the footprint contains the whole cell, and `p_d` (eq `pd`) is

@@ -42,7 +42,7 @@ fn window_updates_and_solves_allocate_only_inside_clarabel() {
         input_fluctuation: 1.0,
         time_to_go: 0.0,
     };
-    // The anchor window of DESIGN.md §7, then windows along its plan and others with fewer
+    // The anchor window of docs/design.md §9, then windows along its plan and others with fewer
     // slots used (switched-off slots are data too).
     let building = Cuboid::new(Point::new(70.0, 70.0, 0.0), Point::new(130.0, 130.0, 60.0))
         .unwrap()

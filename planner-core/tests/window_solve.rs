@@ -1,4 +1,4 @@
-//! Windows solved end to end by branch-and-bound: the anchor window of DESIGN.md §7 against
+//! Windows solved end to end by branch-and-bound: the anchor window of docs/design.md §9 against
 //! the optimum three independent solvers agree on, obstacle avoidance checked between
 //! samples, infeasibility reported as such, the shifted plan as incumbent, and the window's
 //! node presolve and rounding (`solve_with`) against the plain search on varied windows.
@@ -136,7 +136,7 @@ fn anchor_window_n10_matches_the_peers_optimum() {
     assert!(stats.free_binaries < stats.binaries);
     let (status, cost, plan) = solve(&mut window, &inputs, None);
     assert_eq!(status, Status::Optimal);
-    // Gurobi 14, SCIP and DAQP agree on 23459.30 (DESIGN.md §7).
+    // Gurobi 14, SCIP and DAQP agree on 23459.30 (docs/design.md §9).
     assert!(
         (cost - 23459.30).abs() < 0.01 * 1.0 + 1e-6 * 23459.30,
         "cost {cost}"

@@ -1,4 +1,4 @@
-//! The windows the benchmarks solve: the anchor window of DESIGN.md §7 at N = 10, 15, 20, and
+//! The windows the benchmarks solve: the anchor window of docs/design.md §9 at N = 10, 15, 20, and
 //! windows from the paper's missions (`missions/paper-q09.toml`, zone 1, and
 //! `missions/paper-obstacle-over.toml`, zone 3) with no, one and two obstacles.
 
@@ -161,7 +161,7 @@ pub fn all() -> Vec<Case> {
     for (name, steps) in [("anchor-N10", 10), ("anchor-N15", 15), ("anchor-N20", 20)] {
         cases.push(Case::new(
             name,
-            "DESIGN.md §7: round the building's south-west corner, 2 targets",
+            "docs/design.md §9: round the building's south-west corner, 2 targets",
             Setup::anchor(steps),
             State::at_rest(Point::new(100.0, 40.0, 10.0)),
             &anchor_targets,
