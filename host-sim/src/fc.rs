@@ -16,14 +16,26 @@
 //!   it is released, even when a newer setpoint released at the same tick is the one flown;
 //!   the state acknowledges it (`shots_taken`). Onboard repeats a number until then, and
 //!   sends the next only after it, so one tick never releases two new numbers.
+//! - **Controller state**: the controller's integral ([`Controller::reset`]) is cleared when
+//!   the target position moves by more than [`TARGET_JUMP_RESET_M`] from one tick to the
+//!   next (the first setpoint far from where the vehicle hovered, a replan that moved the
+//!   setpoint, a failsafe engaging far from the setpoint), and kept otherwise. It is not
+//!   cleared when the failsafe engages as such: the hold is where the vehicle is, and the
+//!   integral holds what the controller learnt of the wind, which the hold needs as much as
+//!   the tracking did (PX4 likewise keeps it while its position control stays enabled).
+//! - **Tracking error**: every tick that flies a Track setpoint (not the failsafe, not a
+//!   hold) records the distance between the target position the controller was given and
+//!   the vehicle's true position ([`FlightController::tracking`]).
 
 use std::collections::VecDeque;
 
 use nalgebra::Vector3;
 use onboard::contract::{check_version, Setpoint, SetpointMode, StateFlags};
 use planner_core::dynamics::{Dynamics, State};
+use serde::Serialize;
 
 use crate::controller::{Controller, Target};
+use crate::nominal::Quantiles;
 use crate::trajectory::{CameraShot, Sample};
 use crate::vehicle::Vehicle;
 
@@ -31,6 +43,38 @@ use crate::vehicle::Vehicle;
 pub const FAILSAFE_AFTER_S: f64 = 0.5;
 /// Longest extrapolation of a Track setpoint along its velocity, seconds.
 pub const EXTRAPOLATE_MAX_S: f64 = 0.5;
+/// A move of the target position from one tick to the next beyond which the controller's
+/// integral is cleared, metres (a Track setpoint moves at most 0.3 m per 20 ms tick at
+/// 15 m/s).
+pub const TARGET_JUMP_RESET_M: f64 = 5.0;
+
+/// The tracking error over the ticks that flew a Track setpoint: the distance between the
+/// target position given to the controller and the vehicle's true position, metres.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrackingFigures {
+    /// Median, metres.
+    pub median_m: f64,
+    /// 99th percentile (nearest rank), metres.
+    pub p99_m: f64,
+    /// Maximum, metres.
+    pub max_m: f64,
+    /// Ticks counted.
+    pub ticks: usize,
+}
+
+impl TrackingFigures {
+    /// The figures of `errors_m` (zeros when empty).
+    pub fn of(errors_m: Vec<f64>) -> Self {
+        let ticks = errors_m.len();
+        let q = Quantiles::of(errors_m);
+        Self {
+            median_m: q.median,
+            p99_m: q.p99,
+            max_m: q.max,
+            ticks,
+        }
+    }
+}
 
 /// Why a setpoint was not flown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,6 +100,9 @@ pub struct FlightController {
     shots_taken: u32,
     last_valid_s: f64,
     failsafe_at: Option<Vector3<f64>>,
+    last_target_m: Option<Vector3<f64>>,
+    resets: u32,
+    tracking_m: Vec<f64>,
 }
 
 impl FlightController {
@@ -72,6 +119,9 @@ impl FlightController {
             shots_taken: 0,
             last_valid_s: 0.0,
             failsafe_at: None,
+            last_target_m: None,
+            resets: 0,
+            tracking_m: Vec::new(),
         }
     }
 
@@ -128,6 +178,16 @@ impl FlightController {
         self.active.as_ref()
     }
 
+    /// The tracking error so far (see the module documentation).
+    pub fn tracking(&self) -> TrackingFigures {
+        TrackingFigures::of(self.tracking_m.clone())
+    }
+
+    /// Times the controller's integral was cleared on a target jump.
+    pub fn controller_resets(&self) -> u32 {
+        self.resets
+    }
+
     /// One tick at FC time `t_s`: releases due setpoints, decides the failsafe, computes the
     /// force, records the sample (the state at `t_s`) and moves the vehicle on by `h_s`.
     pub fn tick(&mut self, t_s: f64, h_s: f64) -> Sample {
@@ -152,25 +212,43 @@ impl FlightController {
             self.failsafe_at = Some(x.position_m);
         }
         let model = &self.controller.model;
-        let (target, heading) = match (self.failsafe_at, self.active) {
-            (Some(hold), _) => (Target::hold(model, hold), self.vehicle.heading_rad),
-            (None, None) => (Target::hold(model, x.position_m), self.vehicle.heading_rad),
-            (None, Some(sp)) => {
-                let target = match sp.mode() {
-                    Ok(SetpointMode::Track) => {
-                        let ahead = (t_s - sp.time_s).clamp(0.0, EXTRAPOLATE_MAX_S);
-                        let v = Vector3::from(sp.velocity_mps);
-                        Target {
-                            position_m: Vector3::from(sp.position_m) + v * ahead,
-                            velocity_mps: v,
-                            force_n: Vector3::from(sp.force_n),
-                        }
-                    }
-                    _ => Target::hold(model, Vector3::from(sp.position_m)),
-                };
-                (target, sp.heading_rad)
-            }
+        let (target, heading, tracking) = match (self.failsafe_at, self.active) {
+            (Some(hold), _) => (Target::hold(model, hold), self.vehicle.heading_rad, false),
+            (None, None) => (
+                Target::hold(model, x.position_m),
+                self.vehicle.heading_rad,
+                false,
+            ),
+            (None, Some(sp)) => match sp.mode() {
+                Ok(SetpointMode::Track) => {
+                    let ahead = (t_s - sp.time_s).clamp(0.0, EXTRAPOLATE_MAX_S);
+                    let v = Vector3::from(sp.velocity_mps);
+                    let target = Target {
+                        position_m: Vector3::from(sp.position_m) + v * ahead,
+                        velocity_mps: v,
+                        force_n: Vector3::from(sp.force_n),
+                    };
+                    (target, sp.heading_rad, true)
+                }
+                _ => (
+                    Target::hold(model, Vector3::from(sp.position_m)),
+                    sp.heading_rad,
+                    false,
+                ),
+            },
         };
+        if self
+            .last_target_m
+            .is_some_and(|last| (target.position_m - last).norm() > TARGET_JUMP_RESET_M)
+        {
+            self.controller.reset();
+            self.resets += 1;
+        }
+        self.last_target_m = Some(target.position_m);
+        if tracking {
+            self.tracking_m
+                .push((target.position_m - x.position_m).norm());
+        }
         let u = self.controller.force(&target, &x, h_s);
         let sample = Sample {
             time_s: t_s,
@@ -257,6 +335,59 @@ mod tests {
             .unwrap();
         fc.tick(30.0, h);
         assert!(!fc.in_failsafe());
+    }
+
+    #[test]
+    fn tracking_counts_track_ticks_only_and_a_jump_clears_the_integral() {
+        let d = Dynamics::paper_evaluation();
+        let hover: [f64; 3] = d.hover_input_n().into();
+        let at = [10.0, 20.0, 30.0];
+        let mut fc = FlightController::new(
+            d,
+            State::at_rest(Vector3::from(at)),
+            Vector3::new(4.0, 0.0, 0.0),
+            0.0,
+        );
+        let h = 0.02;
+        // 10 s of Track on the spot in 4 m/s of wind: counted, and the integral learns.
+        for k in 0..500 {
+            let t = k as f64 * h;
+            fc.receive(track(k, t, at, [0.0; 3], hover), t).unwrap();
+            fc.tick(t, h);
+        }
+        let tracked = fc.tracking();
+        assert_eq!(tracked.ticks, 500);
+        assert!(
+            tracked.max_m < 0.5 && tracked.median_m < tracked.max_m,
+            "{tracked:?}"
+        );
+        assert!(fc.controller.integral_mps2().x < -0.5);
+        // Hold setpoints are not counted.
+        for k in 500..550 {
+            let t = k as f64 * h;
+            let mut hold = track(k, t, at, [0.0; 3], hover);
+            hold.mode = SetpointMode::Hold.into();
+            fc.receive(hold, t).unwrap();
+            fc.tick(t, h);
+        }
+        assert_eq!(fc.tracking().ticks, 500);
+        assert_eq!(fc.controller_resets(), 0);
+        // A setpoint 20 m away clears the integral (and the anti-windup keeps it at zero
+        // while the force toward it is at its bound).
+        let t = 550.0 * h;
+        fc.receive(track(550, t, [30.0, 20.0, 30.0], [0.0; 3], hover), t)
+            .unwrap();
+        fc.tick(t, h);
+        assert_eq!(fc.controller_resets(), 1);
+        assert_eq!(fc.controller.integral_mps2(), Vector3::zeros());
+        assert_eq!(fc.tracking().ticks, 501);
+        assert!((fc.tracking().max_m - 20.0).abs() < 0.5);
+        // Silence: the failsafe holds, and its ticks are not counted.
+        for k in 551..700 {
+            fc.tick(k as f64 * h, h);
+        }
+        assert!(fc.in_failsafe());
+        assert_eq!(fc.tracking().ticks, 501 + 24);
     }
 
     #[test]
