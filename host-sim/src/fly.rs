@@ -30,15 +30,16 @@ use onboard::contract::{
     CONTRACT_VERSION,
 };
 use onboard::link::{open_services, upload_publisher, LinkConfig};
-use planner_core::horizon::{plan_route, PlanSource, Route};
+use planner_core::horizon::{plan_flight, HorizonSettings, PlanSource, Route};
 use planner_core::limits::MAX_MISSION_BYTES;
 use planner_core::mission::Mission;
 use serde::Serialize;
 
 use crate::disturbance::{Disturbances, SplitMix64};
-use crate::fc::FlightController;
-use crate::nominal::{PeriodFigures, Planning, Quantiles, Report};
+use crate::fc::{FlightController, TrackingFigures};
+use crate::nominal::{PeriodFigures, Planning, Quantiles, RehearsalFigures, Report};
 use crate::trajectory::{Sample, Trajectory};
+use planner_core::rehearsal::choose;
 
 /// States per second of FC time.
 pub const STATE_RATE_HZ: f64 = 50.0;
@@ -54,8 +55,6 @@ pub const STARTUP_WAIT: Duration = Duration::from_secs(30);
 /// How `host-sim fly` runs.
 #[derive(Debug, Clone)]
 pub struct FlyOptions {
-    /// The mission file (passed to a child onboard).
-    pub mission_path: PathBuf,
     /// `Some(X)`: real time times X; `None`: lock-step.
     pub speed: Option<f64>,
     /// The onboard executable (default: beside this one).
@@ -95,6 +94,8 @@ pub enum EndReason {
     OnboardDied,
     /// SIGINT or SIGTERM.
     Interrupted,
+    /// onboard aborted the flight: no progress at its highest escalation.
+    PlannerAborted,
 }
 
 /// Figures of the link, for `report.json` under `link`.
@@ -132,6 +133,8 @@ pub struct LinkFigures {
     pub failsafe: FailsafeFigures,
     /// The camera's pictures, as the FC and onboard count them.
     pub pictures: PictureFigures,
+    /// The FC's tracking error over the ticks that flew a Track setpoint.
+    pub tracking: TrackingFigures,
     /// FC time of the end, seconds.
     pub end_time_s: f64,
     /// Wall time of the flight, seconds.
@@ -170,7 +173,8 @@ impl LinkFigures {
         format!(
             "  link: {}, end {:?} at {:.2} s; round trip {:.2} / {:.2} ms (median / p99), \
              setpoint gaps max {:.0} ms wall, {:.2} s FC; {} lock-step timeouts; failsafe \
-             engaged {} times ({:.1} s); pictures {} taken, {} owed at the end, {} refused\n",
+             engaged {} times ({:.1} s); pictures {} taken, {} owed at the end, {} refused; \
+             tracking error {:.2} / {:.2} / {:.2} m (median / p99 / max)\n",
             if self.lock_step {
                 "lock-step"
             } else {
@@ -188,6 +192,9 @@ impl LinkFigures {
             self.pictures.taken,
             self.pictures.owed_at_end,
             self.pictures.refused,
+            self.tracking.median_m,
+            self.tracking.p99_m,
+            self.tracking.max_m,
         )
     }
 }
@@ -333,9 +340,43 @@ fn names<T: std::fmt::Debug>(seen: &mut Vec<String>, value: T) {
     }
 }
 
-/// Flies `mission` (loaded from `opts.mission_path`) against onboard.
+/// A mission rehearsed on the ground for onboard, as `plan` rehearses it.
+pub struct Rehearsed {
+    /// The mission, carrying the chosen flight plan.
+    pub mission: Mission,
+    /// What was rehearsed and chosen.
+    pub figures: RehearsalFigures,
+}
+
+/// Rehearses the candidates of `mission` with onboard's default settings (`max_nodes`
+/// as passed to it) on the nominal model ([`planner_core::rehearsal::choose`]) and returns
+/// the mission carrying the chosen flight plan, for upload.
+pub fn rehearse_for_onboard(
+    mission: &Mission,
+    max_nodes: Option<u64>,
+) -> Result<Rehearsed, FlyError> {
+    let mut settings = HorizonSettings::default();
+    if let Some(n) = max_nodes {
+        settings.max_nodes = n;
+    }
+    let started = Instant::now();
+    let max_steps = 2 * usize::from(mission.horizon_steps);
+    let choice =
+        choose(mission, &settings, max_steps).map_err(|e| FlyError(format!("rehearsal: {e}")))?;
+    let mission = mission
+        .with_flight_plan(Some(choice.chosen.flight_plan()))
+        .map_err(|e| FlyError(format!("flight plan refused: {e}")))?;
+    let mut figures = RehearsalFigures::of(&choice);
+    figures.wall_s = Some(started.elapsed().as_secs_f64());
+    Ok(Rehearsed { mission, figures })
+}
+
+/// Flies `mission` against onboard: a child onboard reads it, flight plan included, from
+/// `mission.toml` in the root folder; a connected one has it uploaded.
 pub fn fly(mission: &Mission, opts: &FlyOptions) -> Result<FlownFlight, FlyError> {
-    let route = plan_route(mission).map_err(|e| FlyError(format!("no route: {e}")))?;
+    // The route onboard flies: its own defaults, as the mission's flight plan amends them.
+    let (route, _) = plan_flight(mission, &HorizonSettings::default())
+        .map_err(|e| FlyError(format!("no route: {e}")))?;
     let pid = std::process::id();
     let prefix = opts
         .prefix
@@ -423,9 +464,15 @@ fn fly_in(
         child: None,
     };
     if !opts.connect {
+        let mission_file = root.join("mission.toml");
+        let text = mission
+            .to_toml_string()
+            .map_err(|e| FlyError(format!("cannot write the mission: {e}")))?;
+        std::fs::write(&mission_file, text)
+            .map_err(|e| FlyError(format!("{}: {e}", mission_file.display())))?;
         let mut args: Vec<String> = vec![
             "--mission".into(),
-            opts.mission_path.to_string_lossy().into_owned(),
+            mission_file.to_string_lossy().into_owned(),
             "--prefix".into(),
             prefix.to_owned(),
             "--root".into(),
@@ -502,6 +549,7 @@ fn fly_in(
             max_drift_after_5s_m: 0.0,
         },
         pictures: PictureFigures::default(),
+        tracking: TrackingFigures::of(Vec::new()),
         end_time_s: 0.0,
         wall_s: 0.0,
     };
@@ -662,6 +710,13 @@ fn fly_in(
             link.end = EndReason::Done;
             break;
         }
+        let aborted = statuses
+            .last()
+            .is_some_and(|s| s.hold_reason() == Ok(HoldReason::NoProgress));
+        if aborted && fc.vehicle.state.velocity_mps.norm() < REST_SPEED_MPS {
+            link.end = EndReason::PlannerAborted;
+            break;
+        }
         if t >= limit {
             link.end = EndReason::TimeLimit;
             break;
@@ -683,6 +738,7 @@ fn fly_in(
         owed_at_end: statuses.last().map_or(0, |s| s.pictures_owed),
         refused: statuses.last().map_or(0, |s| s.pictures_refused),
     };
+    link.tracking = fc.tracking();
     Ok(FlownFlight {
         trajectory: Trajectory::new(samples),
         statuses,

@@ -117,6 +117,11 @@ struct FlyArgs {
     /// Passed to onboard: share of dT a solve may take.
     #[arg(long)]
     budget_share: Option<f64>,
+    /// Upload the mission without a flight plan: onboard flies its defaults. By default the
+    /// ground rehearses the candidates on the nominal model first, as `plan` does, and the
+    /// mission carries the chosen one ([`planner_core::rehearsal`]).
+    #[arg(long)]
+    no_rehearsal: bool,
     /// End of the flight, seconds of FC time (default: 4 T dT).
     #[arg(long)]
     time_limit_s: Option<f64>,
@@ -247,11 +252,27 @@ fn printed(summary: Result<String, Box<dyn std::error::Error>>, out: &std::path:
     }
 }
 
-/// `host-sim fly`: flies, judges, writes and prints; success only when the verdict passed.
+/// `host-sim fly`: rehearses, flies, judges, writes and prints; success only when the
+/// verdict passed.
 fn fly_command(args: FlyArgs) -> ExitCode {
     let mission = match load(&args.mission) {
         Ok(m) => m,
         Err(code) => return code,
+    };
+    let rehearsal = if args.no_rehearsal {
+        None
+    } else {
+        match host_sim::fly::rehearse_for_onboard(&mission, args.max_nodes) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                eprintln!("host-sim: {e}");
+                return ExitCode::from(3);
+            }
+        }
+    };
+    let mission = match &rehearsal {
+        Some(r) => r.mission.clone(),
+        None => mission,
     };
     let mut onboard_args = Vec::new();
     if let Some(n) = args.max_nodes {
@@ -261,7 +282,6 @@ fn fly_command(args: FlyArgs) -> ExitCode {
         onboard_args.extend(["--budget-share".to_owned(), s.to_string()]);
     }
     let options = FlyOptions {
-        mission_path: args.mission.clone(),
         speed: args.speed,
         onboard: args.onboard,
         prefix: args.prefix,
@@ -285,7 +305,10 @@ fn fly_command(args: FlyArgs) -> ExitCode {
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
     let result = host_sim::fly::fly(&mission, &options).and_then(|flight| {
-        let report = flight.report(&mission);
+        let mut report = flight.report(&mission);
+        if let Some(r) = &rehearsal {
+            report.rehearsal = Some(r.figures.clone());
+        }
         report
             .write(&out, &mission, &flight.route, &flight.trajectory)
             .map_err(|e| host_sim::fly::FlyError(e.to_string()))?;

@@ -17,13 +17,6 @@ use serde::Serialize;
 use crate::judge::{judge, Verdict};
 use crate::trajectory::{CameraShot, Sample, Trajectory};
 
-/// How far inside a region the nominal flight plans its visits, metres. The visit margin
-/// ([`HorizonSettings::visit_margin_m`], 1 m onboard) is room for a flight controller's
-/// tracking error, and the vehicle of the nominal model is exactly where its plan puts it;
-/// what is left is the solver's feasibility tolerance (about 1e-8), which must not put a
-/// shot just outside a region, where `p_d` falls below the zone's guarantee.
-pub const NOMINAL_VISIT_MARGIN_M: f64 = 1e-3;
-
 /// How a nominal flight is run.
 #[derive(Debug, Clone, Copy)]
 pub struct FlightSettings {
@@ -42,13 +35,11 @@ pub struct FlightSettings {
 impl FlightSettings {
     /// The defaults for `mission`: a budget of one period; at most twice the mission horizon,
     /// so a mission that overruns `T` is still flown to its end and the verdict says by how
-    /// much; rehearsed; visits planned [`NOMINAL_VISIT_MARGIN_M`] inside their regions.
+    /// much; rehearsed; onboard's own horizon settings (its visit margin too: `plan` is the
+    /// rehearsal of `fly`, and promises only what the vehicle flies).
     pub fn for_mission(mission: &Mission) -> Self {
         Self {
-            horizon: HorizonSettings {
-                visit_margin_m: NOMINAL_VISIT_MARGIN_M,
-                ..HorizonSettings::default()
-            },
+            horizon: HorizonSettings::default(),
             budget: Duration::from_secs_f64(mission.dynamics.dt_s),
             max_steps: 2 * usize::from(mission.horizon_steps),
             rehearse: true,
@@ -64,8 +55,9 @@ pub struct Flight {
     pub periods: Vec<StepReport>,
     /// The route flown.
     pub route: Route,
-    /// The rehearsal that chose the route and the look-ahead, if one ran.
-    pub rehearsal: Option<Choice>,
+    /// The rehearsal that chose the route and the look-ahead, if one ran, and its wall time
+    /// in seconds.
+    pub rehearsal: Option<(Choice, f64)>,
 }
 
 /// Flies `mission`, calling `progress` after each period with (steps flown, visited, total).
@@ -75,9 +67,15 @@ pub fn fly(
     mut progress: impl FnMut(usize, usize, usize),
 ) -> Result<Flight, PlanError> {
     let (route, horizon_settings, rehearsal) = if settings.rehearse {
+        let started = std::time::Instant::now();
         let choice = choose(mission, &settings.horizon, settings.max_steps)?;
+        let wall_s = started.elapsed().as_secs_f64();
         let chosen = &choice.chosen;
-        (chosen.route.clone(), chosen.settings, Some(choice))
+        (
+            chosen.route.clone(),
+            chosen.settings,
+            Some((choice, wall_s)),
+        )
     } else {
         let route = plan_route(mission).map_err(PlanError::Route)?;
         (route, settings.horizon, None)
@@ -173,12 +171,14 @@ pub struct ZoneChoice {
 }
 
 /// What the rehearsal flew, per candidate, and what it chose.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct RehearsalFigures {
     /// The candidate flown.
     pub chosen: RehearsedCandidate,
     /// Every candidate rehearsed, in the order rehearsed.
     pub candidates: Vec<RehearsedCandidate>,
+    /// Wall time of the rehearsal, seconds.
+    pub wall_s: Option<f64>,
 }
 
 /// One candidate of the rehearsal.
@@ -213,6 +213,7 @@ impl RehearsalFigures {
         Self {
             chosen: candidates[choice.chosen_index].clone(),
             candidates,
+            wall_s: None,
         }
     }
 }
@@ -383,7 +384,13 @@ impl Report {
     pub fn of_flight(mission: &Mission, flight: &Flight) -> Self {
         let periods: Vec<PeriodFigures> = flight.periods.iter().map(PeriodFigures::from).collect();
         Self {
-            rehearsal: flight.rehearsal.as_ref().map(RehearsalFigures::of),
+            rehearsal: flight
+                .rehearsal
+                .as_ref()
+                .map(|(choice, wall_s)| RehearsalFigures {
+                    wall_s: Some(*wall_s),
+                    ..RehearsalFigures::of(choice)
+                }),
             ..Self::new(
                 mission,
                 &flight.route,
@@ -459,11 +466,12 @@ impl Report {
         if let Some(r) = &self.rehearsal {
             text.push_str(&format!(
                 "  rehearsal: flew the {} order with {} targets ahead at {} per step of time, \
-                 best of {} candidates\n",
+                 best of {} candidates ({:.1} s)\n",
                 r.chosen.order,
                 r.chosen.look_ahead,
                 r.chosen.time_price,
-                r.candidates.len()
+                r.candidates.len(),
+                r.wall_s.unwrap_or(f64::NAN)
             ));
         }
         if let Some(misses) = self.planning.deadline_misses {

@@ -1,7 +1,7 @@
 //! The simulated vehicle: a continuous point mass consistent with eq `agent_dynamics`.
 //!
 //! # The model
-//! The planner's model (DESIGN.md §3) is discrete: `p' = p + dT v`,
+//! The planner's model (docs/design.md §3) is discrete, with the velocity row
 //! `v' = (1 - eta) v + dT/m (u - u_g)`. The vehicle here is the continuous first-order lag
 //!
 //! ```text
@@ -15,11 +15,12 @@
 //! are the one continuous linear-drag model whose zero-order-hold sampling at `dT` reproduces
 //! the velocity row of eq `agent_dynamics` **exactly** (see the tests). It is a linear-drag
 //! point mass whose net force is scaled by `c dT / eta` (1.116 for the paper's vehicle).
-//! The discrete position row is forward Euler (`p + dT v`), which no continuous model
-//! reproduces: under a held net force the continuous position after one step differs from it
-//! by `(v_inf - v) (dT - eta / c)` (10.4 % of `dT (v_inf - v)` for `eta = 0.2`); the
-//! planner replans from the measured state every period and the controller tracks the
-//! setpoints, so this is model error the loop absorbs, as it would on a real vehicle.
+//! The planner's exact position row (`Discretisation::Exact`) is this model's sampling, so in
+//! calm air the vehicle flies its plan; the paper's forward-Euler row (`p + dT v`) is not
+//! what any continuous model does: under a held net force the continuous position after one
+//! step differs from it by `(v_inf - v) (dT - eta / c)` (10.4 % of `dT (v_inf - v)` for
+//! `eta = 0.2`), model error the loop absorbs. This module is written apart from
+//! `planner_core::dynamics`, so that the two agree as independent facts (the tests).
 //!
 //! The input is held over each integration step and the step is integrated in closed form
 //! ([`Vehicle::advance`]), so the fine step (the flight controller's tick) carries no
@@ -187,6 +188,35 @@ mod tests {
             (difference - expected).norm() < 1e-9,
             "{difference:?} vs {expected:?}"
         );
+    }
+
+    #[test]
+    fn the_planners_exact_rows_are_this_vehicle_sampled() {
+        let d = Dynamics {
+            discretisation: planner_core::dynamics::Discretisation::Exact,
+            ..paper()
+        };
+        let model = VehicleModel::new(d);
+        let mut x = State {
+            position_m: Vector3::new(100.0, 50.0, 10.0),
+            velocity_mps: Vector3::new(-4.0, 9.0, -2.0),
+        };
+        let mut planned = x;
+        for k in 0..6 {
+            let u = Vector3::new(
+                35.0 - 12.0 * k as f64,
+                -20.0 + 7.0 * k as f64,
+                33.0 - k as f64,
+            );
+            for _ in 0..50 {
+                x = model.advance(&x, &u, &Vector3::zeros(), d.dt_s / 50.0);
+            }
+            planned = d.step(&planned, &u);
+            assert!(
+                (x.to_vector() - planned.to_vector()).norm() < 1e-9,
+                "step {k}"
+            );
+        }
     }
 
     #[test]
