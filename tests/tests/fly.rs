@@ -1,11 +1,23 @@
-//! `host-sim fly` against a real onboard process, lock-step: the paper's missions pass the
-//! judge.
+//! `host-sim fly` against a real onboard process, lock-step: every mission in `missions/`
+//! passes the judge, flown with the flight plan the ground rehearsed for it, no later than
+//! the rehearsal said it would be (docs/design.md §7).
 
-use searchplan_tests::{assert_passed, Isolation};
+use searchplan_tests::{assert_passed, Isolation, ROOT};
 
-fn flies(mission: &str, tag: &str) -> serde_json::Value {
-    let iso = Isolation::new(tag);
-    let (run, report) = iso.fly(mission, &[]);
+/// How much later than its rehearsal on the nominal model a flight may hold the goal: the
+/// target of issue "Flown as planned" (fly's goal step at most 1.10 times plan's).
+const LATE_FACTOR: f64 = 1.10;
+
+/// One flight at a time: a flight's rehearsal takes both cores, and its windows are bounded
+/// by wall time, so two flights at once would fly each other's load.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn flies_as_rehearsed(name: &str) {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    // A short tag: iceoryx2's socket paths (root and prefix) must stay under 108 bytes.
+    let index = FLOWN.iter().position(|f| *f == name).unwrap();
+    let iso = Isolation::new(&format!("fly{index}"));
+    let (run, report) = iso.fly(&format!("missions/{name}.toml"), &[]);
     assert_passed(&run, &report);
     let link = &report["link"];
     assert_eq!(link["lock_step"], true);
@@ -15,24 +27,77 @@ fn flies(mission: &str, tag: &str) -> serde_json::Value {
     for figure in ["trajectory.csv", "scene-top.svg", "position.svg"] {
         assert!(iso.out.join(figure).is_file(), "{figure}");
     }
+    let goal = &report["verdict"]["goal"];
+    let held = goal["held_from_step"].as_u64().expect("held the goal");
+    let deadline = goal["latest_step"].as_u64().unwrap();
+    let chosen = &report["rehearsal"]["chosen"];
+    let rehearsed = chosen["goal_step"]
+        .as_u64()
+        .expect("the rehearsal held the goal");
     println!(
-        "{tag}: round trip {} ms, gaps {} ms",
-        link["round_trip_ms"], link["setpoint_gap_ms"]
+        "{name}: held from step {held} (rehearsed {rehearsed}, T {deadline}); tracking {}",
+        link["tracking"]
     );
-    report
+    assert!(
+        held as f64 <= (LATE_FACTOR * rehearsed as f64).ceil(),
+        "{name}: held from {held}, rehearsed {rehearsed}"
+    );
+    if rehearsed <= deadline {
+        assert!(
+            held <= deadline,
+            "{name}: rehearsed by T = {deadline}, flown {held}"
+        );
+    }
+}
+
+macro_rules! missions {
+    ($($test:ident => $file:literal,)*) => {
+        $(
+            #[test]
+            fn $test() {
+                flies_as_rehearsed($file);
+            }
+        )*
+        /// The missions flown above.
+        const FLOWN: &[&str] = &[$($file),*];
+    };
+}
+
+missions! {
+    paper_face_above => "paper-face-above",
+    paper_face_front => "paper-face-front",
+    paper_face_side => "paper-face-side",
+    paper_obstacle_around => "paper-obstacle-around",
+    paper_obstacle_over => "paper-obstacle-over",
+    paper_q07 => "paper-q07",
+    paper_q09 => "paper-q09",
+    paper_two_objects => "paper-two-objects",
+    paper_weights_energy => "paper-weights-energy",
+    paper_weights_time => "paper-weights-time",
+    own_compound_obstacle => "own-compound-obstacle",
+    own_light_quad => "own-light-quad",
+    own_long_block => "own-long-block",
+    own_moving_start => "own-moving-start",
+    own_rooftop => "own-rooftop",
+    own_small_house => "own-small-house",
+    own_tall_tower => "own-tall-tower",
+    own_three_objects => "own-three-objects",
 }
 
 #[test]
-fn one_face_from_the_side() {
-    flies("missions/paper-face-side.toml", "side");
-}
-
-#[test]
-fn the_paper_q09_mission() {
-    flies("missions/paper-q09.toml", "q09");
-}
-
-#[test]
-fn around_an_obstacle() {
-    flies("missions/paper-obstacle-around.toml", "around");
+fn every_mission_file_is_flown_here() {
+    let mut files: Vec<String> = std::fs::read_dir(format!("{ROOT}/missions"))
+        .unwrap()
+        .filter_map(|e| {
+            let name = e.unwrap().file_name().into_string().unwrap();
+            name.strip_suffix(".toml").map(str::to_owned)
+        })
+        .collect();
+    files.sort();
+    let mut flown: Vec<String> = FLOWN.iter().map(|s| (*s).to_owned()).collect();
+    flown.sort();
+    assert_eq!(
+        files, flown,
+        "a mission file without its flight test, or the reverse"
+    );
 }
