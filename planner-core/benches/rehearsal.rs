@@ -38,6 +38,11 @@ fn rehearsals(c: &mut Criterion) {
         let path = format!("{}/../missions/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let mission = Mission::load(&path).expect("a paper mission");
         let steps = 2 * usize::from(mission.horizon_steps);
+        // A bench of a failed rehearsal measures nothing: the chosen flight must hold the
+        // goal with every target visited.
+        let choice = choose(&mission, &settings, steps).expect("a rehearsal");
+        let chosen = choice.rehearsals[choice.chosen_index].rehearsal;
+        assert!(chosen.goal_step.is_some(), "{name}: {chosen:?}");
         group.bench_function(name, |b| {
             b.iter(|| black_box(choose(&mission, &settings, steps).map(|c| c.chosen_index)))
         });

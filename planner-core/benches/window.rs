@@ -12,7 +12,7 @@ mod cases;
 
 use core::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion};
-use planner_core::bnb::{Limits, StdClock};
+use planner_core::bnb::{Limits, Status, StdClock};
 use std::hint::black_box;
 
 fn windows(c: &mut Criterion) {
@@ -24,6 +24,9 @@ fn windows(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2));
     for mut case in cases::all() {
+        // A bench of a wrong answer measures nothing: each case must solve to optimality.
+        let status = case.solve(&clock, &limits).status;
+        assert_eq!(status, Status::Optimal, "{}", case.name);
         group.bench_function(case.name, |b| {
             b.iter(|| black_box(case.solve(&clock, &limits).objective))
         });

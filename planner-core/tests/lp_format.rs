@@ -1,6 +1,6 @@
 //! The CPLEX LP text of MIQPs: exact text of small problems and of a small rolling-horizon
 //! window (against the golden file `tests/data/window_n2.lp`), and SCIP's optimum of a
-//! written file against our branch-and-bound when SCIP is installed.
+//! written file against our branch-and-bound (SCIP required: `scripts/scip-venv`).
 
 use core::fmt::Write as _;
 use nalgebra::Vector3;
@@ -212,21 +212,40 @@ fn facilities() -> Miqp {
     b.build().expect("valid")
 }
 
-/// How SCIP can be run here, if at all.
+/// How SCIP is run here.
 enum Scip {
+    /// The `scip` binary on PATH.
     Binary,
-    Python,
+    /// A python with pyscipopt (SCIP bundled).
+    Python(std::path::PathBuf),
 }
 
-fn find_scip() -> Option<Scip> {
+/// SCIP, looked for in turn: a python named by `SEARCHPLAN_SCIP_PYTHON`, the venv that
+/// `scripts/scip-venv` makes (`.venv/scip`), `scip` on PATH, python3 with pyscipopt. The
+/// cross-check is one of the suite's independent facts, so a machine without SCIP fails it
+/// (with the command that installs it) rather than passing it unchecked.
+fn find_scip() -> Scip {
     let works = |cmd: &mut Command| cmd.output().is_ok_and(|o| o.status.success());
-    if works(Command::new("scip").arg("--version")) {
-        Some(Scip::Binary)
-    } else if works(Command::new("python3").args(["-c", "import pyscipopt"])) {
-        Some(Scip::Python)
-    } else {
-        None
+    let venv = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv/scip/bin/python");
+    let pythons = std::env::var_os("SEARCHPLAN_SCIP_PYTHON")
+        .map(std::path::PathBuf::from)
+        .into_iter()
+        .chain([venv]);
+    for python in pythons {
+        if works(Command::new(&python).args(["-c", "import pyscipopt"])) {
+            return Scip::Python(python);
+        }
     }
+    if works(Command::new("scip").arg("--version")) {
+        return Scip::Binary;
+    }
+    if works(Command::new("python3").args(["-c", "import pyscipopt"])) {
+        return Scip::Python("python3".into());
+    }
+    panic!(
+        "SCIP not found (SEARCHPLAN_SCIP_PYTHON, .venv/scip, `scip` on PATH, python3's \
+         pyscipopt): run scripts/scip-venv"
+    );
 }
 
 /// SCIP's optimum of an LP file.
@@ -237,7 +256,7 @@ fn scip_optimum(scip: &Scip, path: &std::path::Path) -> f64 {
             let script = format!("read {path} optimize display solution quit");
             Command::new("scip").args(["-c", &script]).output()
         }
-        Scip::Python => Command::new("python3")
+        Scip::Python(python) => Command::new(python)
             .args([
                 "-c",
                 "import sys, pyscipopt\nm = pyscipopt.Model()\nm.hideOutput()\nm.readProblem(sys.argv[1])\n\
@@ -263,10 +282,7 @@ fn scip_optimum(scip: &Scip, path: &std::path::Path) -> f64 {
 
 #[test]
 fn scip_agrees_with_branch_and_bound() {
-    let Some(scip) = find_scip() else {
-        eprintln!("skipped: SCIP not installed (neither `scip` on PATH nor python3's pyscipopt)");
-        return;
-    };
+    let scip = find_scip();
     let problems = [
         ("tiny", tiny().0),
         ("facilities", facilities()),

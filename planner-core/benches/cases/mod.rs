@@ -8,6 +8,7 @@
 use planner_core::bnb::{BnbSettings, BranchAndBound, Clock, Limits, Outcome};
 use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
+use planner_core::horizon::HorizonSettings;
 use planner_core::mission::Mission;
 use planner_core::window::{
     PresolveStats, Target, TargetMode, Window, WindowConfig, WindowInputs, WindowWeights,
@@ -222,16 +223,23 @@ pub fn all() -> Vec<Case> {
     let building = over.objects[0].cuboid.inflated(margin);
     let wall = over.obstacles[0].shape.parts[0].inflated(margin);
     let south = region(&over, 2, Point::new(255.0, 110.0, 30.0));
+    // The goal as the rolling horizon loads it: entered if worth it, then held, at onboard's
+    // default prices. (As a terminal constraint it is out of reach: climbing the 36 m to the
+    // wall's top from rest takes more than the window at the 0.6 m/s^2 the thrust leaves.)
+    let settings = HorizonSettings::default();
     let to_goal = [
         required(south),
         Target {
             region: over.goal.region,
-            mode: TargetMode::Terminal,
+            mode: TargetMode::Hold {
+                skip_cost: settings.skip_cost,
+                step_cost: settings.visit_step_cost,
+            },
         },
     ];
     cases.push(Case::new(
         "over-wall-2obs",
-        "paper-obstacle-over zone 3: south region, then the goal behind the wall",
+        "paper-obstacle-over zone 3: south region, then toward the goal behind the wall",
         Setup::mission(&over, 15),
         State::at_rest(Point::new(255.0, 125.0, 30.0)),
         &to_goal,
