@@ -10,6 +10,7 @@
 
 use std::path::Path;
 
+use planner_core::lp::Lp;
 use planner_core::mission::Mission;
 use planner_core::reference::{
     min_mission_time_with, HorizonAttempt, MinTime, MinTimeSettings, P2Config, P2Size, P2Solution,
@@ -79,10 +80,15 @@ pub struct ReferenceSummary {
     /// See `best_bound`.
     pub nodes: Option<u64>,
     /// Sizes of the mission's own P2 (every zone, horizon `T`, goal window `[tau, T]`), as
-    /// written to `p2.lp`.
+    /// written to `p2-mission.lp`.
     pub p2_size: SizeJson,
-    /// Sizes of the P2 solved at `T'` (eligible zones).
+    /// The constant P2's objective adds to `p2-mission.lp`'s (also in the file's header).
+    pub p2_objective_offset: f64,
+    /// Sizes of the P2 solved at `T'` (goal at `T'`, eligible zones), as written to `p2.lp`.
     pub solved_size: Option<SizeJson>,
+    /// The constant its objective adds to `p2.lp`'s: `objective` is the LP's optimum plus
+    /// this.
+    pub solved_objective_offset: Option<f64>,
 }
 
 /// [`P2Size`] for JSON.
@@ -165,7 +171,7 @@ pub struct ReferenceFlight {
     pub min_time: MinTime,
     /// The flight of its plan.
     pub trajectory: Option<Trajectory>,
-    /// The mission's own P2 (for `p2.lp`).
+    /// The mission's own P2 (for `p2-mission.lp`).
     pub p2: P2,
 }
 
@@ -192,8 +198,16 @@ pub fn fly_reference(
     })
 }
 
-/// `host-sim plan --reference`: writes `p2.lp`, `report.json`, `trajectory.csv` and the plots
-/// into `out`.
+/// `p2` in LP format at `path`, with `title` and its objective offset in the header.
+fn write_lp(path: &Path, p2: &P2, title: &str) -> std::io::Result<()> {
+    let lp = Lp::new(p2.miqp())
+        .titled(title)
+        .with_objective_offset(p2.objective_offset());
+    std::fs::write(path, lp.to_string())
+}
+
+/// `host-sim plan --reference`: writes into `out` `p2.lp` (the P2 solved, at `T'`),
+/// `p2-mission.lp` (the mission's P2 at `T`), `report.json`, `trajectory.csv` and the plots.
 pub fn run(
     mission: &Mission,
     settings: &MinTimeSettings,
@@ -201,8 +215,29 @@ pub fn run(
 ) -> Result<ReferenceReport, Box<dyn std::error::Error>> {
     std::fs::create_dir_all(out)?;
     let flight = fly_reference(mission, settings)?;
-    std::fs::write(out.join("p2.lp"), flight.p2.lp().to_string())?;
     let mt = &flight.min_time;
+    // The mission's P2 as specified, and the one solved (absent when no horizon was).
+    let name = mission.name();
+    let title = format!(
+        "Program P2 of {name} as specified: T = {}, goal window [tau, T], every zone",
+        mission.horizon_steps
+    );
+    write_lp(&out.join("p2-mission.lp"), &flight.p2, &title)?;
+    let solved_lp = out.join("p2.lp");
+    match (&mt.problem, mt.steps) {
+        (Some(p2), Some(t)) => {
+            let title = format!(
+                "Program P2 of {name} as solved by host-sim plan --reference: T' = {t}, \
+                 goal at step T', eligible zones"
+            );
+            write_lp(&solved_lp, p2, &title)?;
+        }
+        // A stale file from an earlier run must not pass for this one's.
+        _ => match std::fs::remove_file(&solved_lp) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e.into()),
+            _ => {}
+        },
+    }
     let verdict = flight.trajectory.as_ref().map(|t| judge(mission, t));
     let solution = mt.solution.as_ref();
     let report = ReferenceReport {
@@ -223,7 +258,9 @@ pub fn run(
                 .map(|(o, p)| o.best_bound + p.objective_offset()),
             nodes: mt.outcome.as_ref().map(|o| o.nodes),
             p2_size: flight.p2.size().into(),
+            p2_objective_offset: flight.p2.objective_offset(),
             solved_size: mt.problem.as_ref().map(|p| p.size().into()),
+            solved_objective_offset: mt.problem.as_ref().map(P2::objective_offset),
         },
     };
     std::fs::write(

@@ -39,20 +39,64 @@ fn solve_reference_face_front() -> (f64, bool) {
         "reference attempts: {}",
         serde_json::to_string(&reference["attempts"]).unwrap()
     );
-    let lp = std::fs::read_to_string(out.join("p2.lp")).unwrap();
-    assert!(lp.starts_with("\\ written by planner-core") && lp.contains("zs0_2"));
-    assert_eq!(
-        reference["p2_size"]["binaries"].as_u64().unwrap() as usize,
+    let steps = reference["mission_steps"]
+        .as_u64()
+        .expect("a reference mission time");
+    // The mission's own P2 at T, and the one solved at T', each with the constant its
+    // objective adds to the file's stated in the header, as report.json states it.
+    let binaries = |lp: &str| {
         lp.split("Binaries\n")
             .nth(1)
             .unwrap()
             .split_whitespace()
             .filter(|w| *w != "End")
             .count()
-    );
-    let steps = reference["mission_steps"]
-        .as_u64()
-        .expect("a reference mission time") as f64;
+    };
+    let offset = |lp: &str| -> f64 {
+        let line = lp
+            .lines()
+            .find_map(|l| l.strip_prefix("\\ objective offset: "));
+        line.and_then(|l| l.split(':').next()?.parse().ok())
+            .expect("an objective offset line")
+    };
+    for (file, size, offset_key, what) in [
+        (
+            "p2-mission.lp",
+            "p2_size",
+            "p2_objective_offset",
+            format!(
+                "as specified: T = {},",
+                mission("paper-face-front").horizon_steps
+            ),
+        ),
+        (
+            "p2.lp",
+            "solved_size",
+            "solved_objective_offset",
+            format!("as solved by host-sim plan --reference: T' = {steps},"),
+        ),
+    ] {
+        let lp = std::fs::read_to_string(out.join(file)).unwrap();
+        assert!(
+            lp.starts_with("\\ written by planner-core") && lp.contains("zs0_2"),
+            "{file}"
+        );
+        assert!(
+            lp.lines().nth(1).unwrap().contains(&what),
+            "{file}: {}",
+            lp.lines().nth(1).unwrap()
+        );
+        assert_eq!(
+            reference[size]["binaries"].as_u64().unwrap() as usize,
+            binaries(&lp),
+            "{file}"
+        );
+        assert_eq!(
+            reference[offset_key].as_f64().unwrap(),
+            offset(&lp),
+            "{file}"
+        );
+    }
 
     // The reference flight is judged like any flight: searched, no collision, in the goal.
     let m = mission("paper-face-front");
@@ -71,7 +115,7 @@ fn solve_reference_face_front() -> (f64, bool) {
         assert!(out.join(figure).is_file(), "{figure}");
     }
     std::fs::remove_dir_all(&out).unwrap();
-    (steps, reference["proven_minimal"] == true)
+    (steps as f64, reference["proven_minimal"] == true)
 }
 
 #[test]

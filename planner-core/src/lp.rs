@@ -6,6 +6,8 @@
 //! (`write!(file, "{}", Lp::new(&miqp))`).
 //!
 //! Layout, all of it deterministic:
+//! - comment lines (`\`): the writer, the problem's title if given, and the objective offset
+//!   if given (a constant the problem's objective has and the file's cannot state);
 //! - `Minimize`, `obj:` with the linear terms, then the quadratic part as
 //!   `[ 2 x ^2 + 2 x * y ] / 2` (the bracket holds `x'Px`: `P_jj x_j ^2` and `2 P_ij x_i * x_j`);
 //! - `Subject To`, one constraint per user row of `A`, named `r<row of A>`;
@@ -27,12 +29,37 @@ pub const LINE_WIDTH: usize = 80;
 #[derive(Clone, Copy, Debug)]
 pub struct Lp<'a> {
     miqp: &'a Miqp,
+    title: Option<&'a str>,
+    objective_offset: Option<f64>,
 }
 
 impl<'a> Lp<'a> {
     /// The LP text of `miqp`.
     pub fn new(miqp: &'a Miqp) -> Self {
-        Self { miqp }
+        Self {
+            miqp,
+            title: None,
+            objective_offset: None,
+        }
+    }
+
+    /// With a comment line saying what the problem is (one line: a line break in `title`
+    /// is written as a space).
+    pub fn titled(self, title: &'a str) -> Self {
+        Self {
+            title: Some(title),
+            ..self
+        }
+    }
+
+    /// With a comment line stating the constant that the problem's objective adds to the
+    /// file's (the `objective_offset` of a window or of P2: the constant part of the
+    /// path error, which an LP objective cannot hold).
+    pub fn with_objective_offset(self, offset: f64) -> Self {
+        Self {
+            objective_offset: Some(offset),
+            ..self
+        }
     }
 
     fn name(&self, j: usize) -> &'a str {
@@ -87,6 +114,20 @@ impl fmt::Display for Lp<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let m = self.miqp;
         writeln!(f, "\\ written by planner-core")?;
+        if let Some(title) = self.title {
+            write!(f, "\\ ")?;
+            for c in title.chars() {
+                f.write_char(if c == '\n' || c == '\r' { ' ' } else { c })?;
+            }
+            writeln!(f)?;
+        }
+        if let Some(offset) = self.objective_offset {
+            writeln!(
+                f,
+                "\\ objective offset: {}: the problem's objective is obj + this constant",
+                Num(offset)
+            )?;
+        }
         writeln!(f, "Minimize")?;
         let mut out = Lines::start(f, format_args!(" obj:"))?;
         let linear = self.linear(&mut out, m.q().iter().copied().enumerate())?;

@@ -60,6 +60,21 @@ fn tiny_problem_text() {
 }
 
 #[test]
+fn title_and_objective_offset_are_comment_lines() {
+    let (miqp, _) = tiny();
+    let text = Lp::new(&miqp)
+        .titled("P2 of a test\nsecond line")
+        .with_objective_offset(-12.5)
+        .to_string();
+    let header = "\\ written by planner-core\n\\ P2 of a test second line\n\
+                  \\ objective offset: -12.5: the problem's objective is obj + this constant\n";
+    assert_eq!(
+        text,
+        TINY.replacen("\\ written by planner-core\n", header, 1)
+    );
+}
+
+#[test]
 fn data_changes_show_in_the_text() {
     let (mut miqp, z) = tiny();
     miqp.fix_binary(z, true).expect("binary");
@@ -291,8 +306,10 @@ fn scip_agrees_with_branch_and_bound() {
     for (name, miqp) in problems {
         let path =
             std::env::temp_dir().join(format!("planner-core-{name}-{}.lp", std::process::id()));
+        // With the header's comment lines, which SCIP must read past.
         let mut text = String::new();
-        write!(text, "{}", Lp::new(&miqp)).expect("format");
+        let lp = Lp::new(&miqp).titled(name).with_objective_offset(1.5);
+        write!(text, "{lp}").expect("format");
         std::fs::write(&path, text).expect("write the LP file");
         let theirs = scip_optimum(&scip, &path);
         std::fs::remove_file(&path).expect("remove the LP file");
