@@ -6,6 +6,8 @@
 //! - [`vehicle`], [`controller`], [`disturbance`], [`fc`]: the flight controller and the
 //!   vehicle; [`fly`]: `host-sim fly`, the flight controller against the onboard process.
 //! - [`judge`], [`trajectory`], [`plots`]: what a flight is judged and drawn from.
+//! - [`reference`]: `host-sim plan --reference`, Program P2 over the whole horizon, by our
+//!   branch-and-bound or by [`scip`].
 
 pub mod controller;
 pub mod disturbance;
@@ -15,6 +17,7 @@ pub mod judge;
 pub mod nominal;
 pub mod plots;
 pub mod reference;
+pub mod scip;
 pub mod trajectory;
 pub mod vehicle;
 pub mod zones_report;

@@ -63,10 +63,16 @@ enum Command {
         #[arg(long)]
         no_rehearsal: bool,
         /// Plan with the reference planner instead: the paper's Program P2 over the whole
-        /// horizon (written to p2.lp), at the smallest horizon our branch-and-bound finds
-        /// feasible with the goal reached at its last step; judge and write it the same way.
+        /// horizon, at the smallest horizon T' found feasible with the goal reached at its
+        /// last step (goal_at(T')); judge and write it the same way. Writes that problem to
+        /// p2.lp and the mission's own P2 (horizon T, goal window [tau, T], every zone) to
+        /// p2-mission.lp, each with its objective offset in the header.
         #[arg(long)]
         reference: bool,
+        /// The solver of --reference: our branch-and-bound, or SCIP (pyscipopt; run
+        /// scripts/scip-venv first), handed each horizon's P2 as an LP file.
+        #[arg(long, value_enum, default_value_t = host_sim::reference::ReferenceSolver::BranchAndBound, requires = "reference")]
+        solver: host_sim::reference::ReferenceSolver,
     },
     /// Fly a mission as the flight controller and vehicle against the onboard process over
     /// iceoryx2 (lock-step by default), judge it and write report.json (with a "link"
@@ -167,6 +173,7 @@ fn main() -> ExitCode {
             max_steps,
             no_rehearsal,
             reference,
+            solver,
         } => {
             let mission = match load(&mission) {
                 Ok(m) => m,
@@ -175,7 +182,7 @@ fn main() -> ExitCode {
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
             if reference {
                 let settings = planner_core::reference::MinTimeSettings::for_mission(&mission);
-                let summary = host_sim::reference::run(&mission, &settings, &out);
+                let summary = host_sim::reference::run(&mission, &settings, solver, &out);
                 return printed(summary.map(|r| r.summary()), &out);
             }
             let mut settings = FlightSettings::for_mission(&mission);

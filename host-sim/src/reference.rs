@@ -9,17 +9,21 @@
 //! not ask the vehicle to be at rest there. The samples are judged like any flight.
 
 use std::path::Path;
+use std::time::Instant;
 
+use planner_core::bnb::{BranchAndBound, Limits, StdClock};
 use planner_core::lp::Lp;
+use planner_core::miqp::{VarId, VarKind};
 use planner_core::mission::Mission;
 use planner_core::reference::{
-    min_mission_time_with, HorizonAttempt, MinTime, MinTimeSettings, P2Config, P2Size, P2Solution,
-    ReferenceError, P2,
+    min_mission_time_with, HorizonAttempt, HorizonStatus, MinTime, MinTimeSettings, P2Config,
+    P2Size, P2Solution, ReferenceError, P2,
 };
 use planner_core::zones::ZoneIndex;
 use serde::Serialize;
 
 use crate::judge::{judge, Verdict};
+use crate::scip::{Scip, ScipError};
 use crate::trajectory::{CameraShot, Sample, Trajectory};
 
 /// The samples of a P2 solution: one per step `t = 0..=T`, with the input `u_t` held from it
@@ -57,9 +61,42 @@ pub fn trajectory_of(mission: &Mission, solution: &P2Solution) -> Trajectory {
     Trajectory::new(samples)
 }
 
+/// Which solver searches the reference mission time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ReferenceSolver {
+    /// Our branch-and-bound over clarabel ([`min_mission_time_with`]).
+    #[default]
+    BranchAndBound,
+    /// SCIP, handed each horizon's P2 as an LP file ([`crate::scip`]).
+    Scip,
+}
+
+/// Why the reference could not be searched.
+#[derive(Debug, thiserror::Error)]
+pub enum ReferenceRunError {
+    /// P2 could not be built or searched.
+    #[error(transparent)]
+    Reference(#[from] ReferenceError),
+    /// SCIP could not be asked.
+    #[error(transparent)]
+    Scip(#[from] ScipError),
+    /// A file could not be written.
+    #[error("writing {path}")]
+    Write {
+        /// The file.
+        path: String,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
 /// The sizes and search figures of the reference in `report.json`.
 #[derive(Debug, Serialize)]
 pub struct ReferenceSummary {
+    /// The solver that searched.
+    pub solver: ReferenceSolver,
     /// The reference mission time `T'`, steps (`None` if no horizon up to `T` was found
     /// feasible).
     pub mission_steps: Option<usize>,
@@ -169,41 +206,150 @@ impl ReferenceReport {
 pub struct ReferenceFlight {
     /// The yardstick's search.
     pub min_time: MinTime,
+    /// The lowest bound the last search proved on the optimum at `T'` (P2's objective).
+    pub best_bound: Option<f64>,
     /// The flight of its plan.
     pub trajectory: Option<Trajectory>,
     /// The mission's own P2 (for `p2-mission.lp`).
     pub p2: P2,
 }
 
-/// Builds the mission's P2, searches the reference mission time and flies its plan.
+/// Builds the mission's P2, searches the reference mission time with `solver` and flies its
+/// plan. SCIP's LP files go to `out`.
 pub fn fly_reference(
     mission: &Mission,
     settings: &MinTimeSettings,
-) -> Result<ReferenceFlight, ReferenceError> {
+    solver: ReferenceSolver,
+    out: &Path,
+) -> Result<ReferenceFlight, ReferenceRunError> {
     let p2 = P2::new(mission, P2Config::of_mission(mission))?;
-    let min_time = min_mission_time_with(mission, settings, |a| {
+    let progress = |a: &HorizonAttempt| {
         eprintln!(
             "  reference: T' = {:>3}: {:?} ({} nodes, {} free binaries, {:.1} s)",
             a.steps, a.status, a.nodes, a.free_binaries, a.seconds
         );
-    })?;
+    };
+    let (min_time, best_bound) = match solver {
+        ReferenceSolver::BranchAndBound => {
+            let mt = min_mission_time_with(mission, settings, progress)?;
+            let bound = mt
+                .outcome
+                .as_ref()
+                .zip(mt.problem.as_ref())
+                .map(|(o, p)| o.best_bound + p.objective_offset());
+            (mt, bound)
+        }
+        ReferenceSolver::Scip => min_mission_time_scip(mission, settings, out, progress)?,
+    };
     let trajectory = min_time
         .solution
         .as_ref()
         .map(|s| trajectory_of(mission, s));
     Ok(ReferenceFlight {
         min_time,
+        best_bound,
         trajectory,
         p2,
     })
 }
 
+/// The reference mission time searched by SCIP: `T' = 1, 2, ..` as
+/// [`min_mission_time_with`] does, each P2 at [`P2Config::goal_at`] after our root presolve,
+/// handed to SCIP with [`MinTimeSettings::horizon_budget`] of its time; the first horizon
+/// with a solution is kept, with SCIP's best solution and dual bound there.
+fn min_mission_time_scip(
+    mission: &Mission,
+    settings: &MinTimeSettings,
+    out: &Path,
+    mut progress: impl FnMut(&HorizonAttempt),
+) -> Result<(MinTime, Option<f64>), ReferenceRunError> {
+    let scip = Scip::find()?;
+    let lp_path = out.join("p2-scip.lp");
+    let mut mt = MinTime {
+        attempts: Vec::new(),
+        steps: None,
+        proven: true,
+        problem: None,
+        solution: None,
+        outcome: None,
+    };
+    for steps in 1..=settings.max_steps {
+        let started = Instant::now();
+        let mut p2 = P2::new(mission, P2Config::goal_at(steps))?;
+        let (status, nodes, found) = if p2.presolve() {
+            write_lp(&lp_path, &p2, &format!("P2 at T' = {steps} for SCIP"))?;
+            let budget = settings.horizon_budget.as_secs_f64();
+            let r = scip.solve(p2.miqp(), &lp_path, budget)?;
+            let status = match (&r.solution, r.is_infeasible()) {
+                (Some(_), _) => HorizonStatus::Feasible,
+                (None, true) => HorizonStatus::Infeasible,
+                (None, false) => HorizonStatus::Unsettled,
+            };
+            (status, r.nodes, Some(r))
+        } else {
+            (HorizonStatus::InfeasibleByPresolve, 0, None)
+        };
+        mt.attempts.push(HorizonAttempt {
+            steps,
+            status,
+            nodes,
+            free_binaries: match status {
+                HorizonStatus::InfeasibleByPresolve => 0,
+                _ => p2.size().free_binaries,
+            },
+            seconds: started.elapsed().as_secs_f64(),
+        });
+        progress(&mt.attempts[mt.attempts.len() - 1]);
+        match (status, found) {
+            (HorizonStatus::Feasible, Some(r)) => {
+                let offset = p2.objective_offset();
+                mt.steps = Some(steps);
+                let polished = match r.solution.as_deref() {
+                    Some(x) => polish(&p2, x, settings)?,
+                    None => None,
+                };
+                mt.solution = polished.map(|x| p2.read_solution(&x));
+                mt.problem = Some(p2);
+                return Ok((mt, Some(r.dual_bound + offset)));
+            }
+            (HorizonStatus::Unsettled, _) => mt.proven = false,
+            _ => {}
+        }
+    }
+    Ok((mt, None))
+}
+
+/// SCIP's solution `x` of `p2` with its binaries fixed and the continuous part solved again
+/// by our QP solver, so the plan meets our tolerances: SCIP's are 1e-6, and a position that
+/// close outside a region's side counts for nothing to the judge. `None` when that QP has
+/// no solution.
+fn polish(
+    p2: &P2,
+    x: &[f64],
+    settings: &MinTimeSettings,
+) -> Result<Option<Vec<f64>>, ReferenceError> {
+    let mut miqp = p2.miqp().clone();
+    let binaries: Vec<VarId> = miqp
+        .vars()
+        .filter(|&v| miqp.kind(v) == Ok(VarKind::Binary))
+        .collect();
+    for v in binaries {
+        miqp.fix_binary(v, x[v.index()] > 0.5)?;
+    }
+    let mut bnb = BranchAndBound::new(&miqp, settings.bnb)?;
+    let out = bnb.solve(None, &StdClock::new(), &Limits::default());
+    Ok(out.solution().map(<[f64]>::to_vec))
+}
+
 /// `p2` in LP format at `path`, with `title` and its objective offset in the header.
-fn write_lp(path: &Path, p2: &P2, title: &str) -> std::io::Result<()> {
+fn write_lp(path: &Path, p2: &P2, title: &str) -> Result<(), ReferenceRunError> {
     let lp = Lp::new(p2.miqp())
         .titled(title)
         .with_objective_offset(p2.objective_offset());
-    std::fs::write(path, lp.to_string())
+    std::fs::write(path, lp.to_string()).map_err(|source| ReferenceRunError::Write {
+        path: path.display().to_string(),
+        source,
+    })
 }
 
 /// `host-sim plan --reference`: writes into `out` `p2.lp` (the P2 solved, at `T'`),
@@ -211,10 +357,11 @@ fn write_lp(path: &Path, p2: &P2, title: &str) -> std::io::Result<()> {
 pub fn run(
     mission: &Mission,
     settings: &MinTimeSettings,
+    solver: ReferenceSolver,
     out: &Path,
 ) -> Result<ReferenceReport, Box<dyn std::error::Error>> {
     std::fs::create_dir_all(out)?;
-    let flight = fly_reference(mission, settings)?;
+    let flight = fly_reference(mission, settings, solver, out)?;
     let mt = &flight.min_time;
     // The mission's P2 as specified, and the one solved (absent when no horizon was).
     let name = mission.name();
@@ -244,6 +391,7 @@ pub fn run(
         mission: mission.name().to_string(),
         verdict,
         reference: ReferenceSummary {
+            solver,
             mission_steps: mt.steps,
             proven_minimal: mt.proven,
             horizon_steps: usize::from(mission.horizon_steps),
@@ -251,11 +399,7 @@ pub fn run(
             objective: solution.map(|s| s.objective),
             path_error: solution.map(|s| s.path_error),
             input_fluctuation: solution.map(|s| s.input_fluctuation),
-            best_bound: mt
-                .outcome
-                .as_ref()
-                .zip(mt.problem.as_ref())
-                .map(|(o, p)| o.best_bound + p.objective_offset()),
+            best_bound: flight.best_bound,
             nodes: mt.outcome.as_ref().map(|o| o.nodes),
             p2_size: flight.p2.size().into(),
             p2_objective_offset: flight.p2.objective_offset(),

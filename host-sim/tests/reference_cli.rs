@@ -77,10 +77,9 @@ fn solve_reference_face_front() -> (f64, bool) {
         ),
     ] {
         let lp = std::fs::read_to_string(out.join(file)).unwrap();
-        assert!(
-            lp.starts_with("\\ written by planner-core") && lp.contains("zs0_2"),
-            "{file}"
-        );
+        // Every zone's selector in the mission's P2; the eligible ones only in the solved.
+        assert_eq!(lp.contains("zs0_2"), file == "p2-mission.lp", "{file}");
+        assert!(lp.starts_with("\\ written by planner-core"), "{file}");
         assert!(
             lp.lines().nth(1).unwrap().contains(&what),
             "{file}: {}",
