@@ -31,6 +31,7 @@ pub const GRAVITY_MPS2: f64 = 9.81;
 /// Position and velocity of the vehicle.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct State {
     /// Position, metres.
     pub position_m: Vector3<f64>,
@@ -78,6 +79,7 @@ impl State {
 
 /// Box bounds on a 3-vector, per component.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Bounds3 {
     /// Lower bound per component.
     pub min: Vector3<f64>,
@@ -120,6 +122,7 @@ pub enum Discretisation {
 
 /// The position row of one step, `p' = p + a v + b (u - u_g)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct PositionRow {
     /// `a`, seconds: how the velocity at the step's start moves the position.
     pub velocity_s: f64,
@@ -129,6 +132,7 @@ pub struct PositionRow {
 
 /// The discrete-time model of eq `agent_dynamics` with its bounds.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Dynamics {
     /// Mass `m`, kilograms.
     pub mass_kg: f64,

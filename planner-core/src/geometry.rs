@@ -109,6 +109,7 @@ impl FaceDir {
 
 /// The half-space `alpha' x <= b` (the closure of the paper's negative half-space `P^-`).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct HalfSpace {
     /// Outward unit normal `alpha`.
     pub normal: Vector3<f64>,
@@ -154,6 +155,7 @@ impl HalfSpace {
 /// An axis-aligned rectangular cuboid `[min, max]` (eq `cuboid_def`), metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Cuboid {
     /// The corner with the smallest coordinates.
     pub min: Point,
@@ -315,6 +317,7 @@ impl Cuboid {
 
 /// One face of a cuboid: a rectangle in the plane normal to [`FaceDir::axis`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Face {
     /// Which face, and so its outward normal.
     pub dir: FaceDir,
@@ -346,6 +349,7 @@ impl Face {
 /// A compound object: the union of up to `N` cuboids (paper sec 4.3).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Compound<const N: usize> {
     /// The cuboids whose union is the object.
     pub parts: Vec<Cuboid, N>,

@@ -16,7 +16,9 @@
 //! at every target visited. A vehicle holding the goal with every target visited makes no
 //! progress by design and is not watched.
 //!
-//! No clock, no allocation: the caller feeds one observation per period.
+//! No clock, no allocation: the caller feeds one observation per period. With the `defmt`
+//! feature, every escalation is logged (info) with the periods waited, the targets visited and
+//! the time to go, and the abort as a warning.
 
 /// How patient the monitor is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -84,6 +86,7 @@ impl Escalation {
 
 /// The monitor of one flight.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ProgressMonitor {
     settings: ProgressSettings,
     level: Escalation,
@@ -144,8 +147,34 @@ impl ProgressMonitor {
             self.stalled = 0;
             // The new level gets the patience in full, measured from where it starts.
             self.best_s = time_to_go_s;
+            #[cfg(feature = "defmt")]
+            self.log_escalation(time_to_go_s);
         }
         self.level
+    }
+
+    /// Logs the level just reached and what the monitor saw (feature `defmt`): an
+    /// escalation as info, the abort as a warning.
+    #[cfg(feature = "defmt")]
+    fn log_escalation(&self, time_to_go_s: f64) {
+        let periods = self.settings.patience_periods;
+        if self.level == Escalation::Aborted {
+            defmt::warn!(
+                "progress: none in {=u32} periods at the highest level, {=str} ({=usize} targets visited, {=f64} s to go)",
+                periods,
+                self.level.name(),
+                self.visited,
+                time_to_go_s
+            );
+        } else {
+            defmt::info!(
+                "progress: none in {=u32} periods, {=str} ({=usize} targets visited, {=f64} s to go)",
+                periods,
+                self.level.name(),
+                self.visited,
+                time_to_go_s
+            );
+        }
     }
 }
 
