@@ -32,10 +32,9 @@ use std::collections::VecDeque;
 use nalgebra::Vector3;
 use onboard::contract::{check_version, Setpoint, SetpointMode, StateFlags};
 use planner_core::dynamics::{Dynamics, State};
-use serde::Serialize;
 
 use crate::controller::{Controller, Target};
-use crate::nominal::Quantiles;
+use crate::report::TrackingFigures;
 use crate::trajectory::{CameraShot, Sample};
 use crate::vehicle::Vehicle;
 
@@ -47,34 +46,6 @@ pub const EXTRAPOLATE_MAX_S: f64 = 0.5;
 /// integral is cleared, metres (a Track setpoint moves at most 0.3 m per 20 ms tick at
 /// 15 m/s).
 pub const TARGET_JUMP_RESET_M: f64 = 5.0;
-
-/// The tracking error over the ticks that flew a Track setpoint: the distance between the
-/// target position given to the controller and the vehicle's true position, metres.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct TrackingFigures {
-    /// Median, metres.
-    pub median_m: f64,
-    /// 99th percentile (nearest rank), metres.
-    pub p99_m: f64,
-    /// Maximum, metres.
-    pub max_m: f64,
-    /// Ticks counted.
-    pub ticks: usize,
-}
-
-impl TrackingFigures {
-    /// The figures of `errors_m` (zeros when empty).
-    pub fn of(errors_m: Vec<f64>) -> Self {
-        let ticks = errors_m.len();
-        let q = Quantiles::of(errors_m);
-        Self {
-            median_m: q.median,
-            p99_m: q.p99,
-            max_m: q.max,
-            ticks,
-        }
-    }
-}
 
 /// Why a setpoint was not flown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,11 +1,11 @@
 //! host-sim: the simulator of the flight controller and vehicle, and the judge of flights.
 //!
 //! - [`zones_report`]: a mission's zones.
-//! - [`nominal`]: `host-sim plan`, a flight on the nominal model without IPC, and the
-//!   [`nominal::Report`] every flight is reported with.
+//! - [`nominal`]: `host-sim plan`, a flight on the nominal model without IPC.
 //! - [`vehicle`], [`controller`], [`disturbance`], [`fc`]: the flight controller and the
 //!   vehicle; [`fly`]: `host-sim fly`, the flight controller against the onboard process.
-//! - [`judge`], [`trajectory`], [`plots`]: what a flight is judged and drawn from.
+//! - [`judge`], [`trajectory`], [`plots`]: what a flight is judged and drawn from;
+//!   [`report`]: the [`report::Report`] every flight is reported with (`report.json`).
 
 pub mod controller;
 pub mod disturbance;
@@ -15,6 +15,7 @@ pub mod judge;
 pub mod nominal;
 pub mod plots;
 pub mod reference;
+pub mod report;
 pub mod trajectory;
 pub mod vehicle;
 pub mod zones_report;

@@ -8,7 +8,8 @@ use std::time::Duration;
 use clap::{Parser, Subcommand};
 use host_sim::disturbance::Disturbances;
 use host_sim::fly::FlyOptions;
-use host_sim::nominal::{fly, FlightSettings, Report};
+use host_sim::nominal::{fly, FlightSettings};
+use host_sim::report::Report;
 use host_sim::zones_report::ZonesReport;
 use indicatif::{ProgressBar, ProgressStyle};
 use planner_core::mission::Mission;
@@ -232,7 +233,7 @@ fn plan(
         bar.set_message(format!("cubes {visited}/{total}"));
     })?;
     bar.finish_and_clear();
-    let report = Report::of_flight(mission, &flight);
+    let report = flight.report(mission);
     report.write(out, mission, &flight.route, &flight.trajectory)?;
     Ok(report)
 }

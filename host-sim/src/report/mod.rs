@@ -1,0 +1,187 @@
+//! `report.json`, for `plan` and `fly` alike: the judge's verdict on the flown samples, the
+//! zones flown, the planning figures, the rehearsal and (`fly` only) the link; and the few
+//! lines printed for a person.
+//!
+//! - [`planning`]: per-window solve figures and fallbacks ([`Planning`], [`Quantiles`]).
+//! - [`rehearsal`]: the candidates rehearsed and the one flown ([`RehearsalFigures`]).
+//! - [`link`]: the link between the flight controller and onboard ([`LinkFigures`]).
+
+pub mod link;
+pub mod planning;
+pub mod rehearsal;
+
+use std::path::Path;
+
+use planner_core::horizon::Route;
+use planner_core::mission::Mission;
+use serde::Serialize;
+
+use crate::judge::{judge, Verdict};
+use crate::trajectory::Trajectory;
+
+pub use link::{EndReason, FailsafeFigures, LinkFigures, PictureFigures, TrackingFigures};
+pub use planning::{Fallbacks, PeriodFigures, Planning, Quantiles};
+pub use rehearsal::{RehearsalFigures, RehearsedCandidate};
+
+/// The figures of `report.json`, for `plan` and `fly` alike.
+#[derive(Debug, Serialize)]
+pub struct Report {
+    /// The mission's name.
+    pub mission: String,
+    /// The judge's verdict on the flown samples.
+    pub verdict: Verdict,
+    /// The zone flown per object, with what it guarantees.
+    pub zones: Vec<ZoneChoice>,
+    /// Cubes visited (by the judge's footprints, per the planner's triggers) of total.
+    pub cubes_visited: usize,
+    /// Cubes on the route.
+    pub cubes_total: usize,
+    /// The route's estimated time, seconds.
+    pub estimated_time_s: f64,
+    /// Planning figures.
+    pub planning: Planning,
+    /// The candidates rehearsed and the one flown (`plan` unless `--no-rehearsal`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rehearsal: Option<RehearsalFigures>,
+    /// The link between the flight controller and onboard (`fly` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub link: Option<LinkFigures>,
+}
+
+/// The zone chosen for one object.
+#[derive(Debug, Serialize)]
+pub struct ZoneChoice {
+    /// The object's name.
+    pub object: String,
+    /// 1-based zone number.
+    pub zone: usize,
+    /// The detection probability the zone guarantees.
+    pub p_detect: f64,
+    /// Its cubes.
+    pub cubes: usize,
+}
+
+impl Report {
+    /// The report of a flight of `mission` along `route`: the judge's verdict on
+    /// `trajectory` and the planning figures.
+    pub fn new(
+        mission: &Mission,
+        route: &Route,
+        trajectory: &Trajectory,
+        planning: Planning,
+    ) -> Self {
+        let verdict = judge(mission, trajectory);
+        let zones = mission
+            .objects
+            .iter()
+            .zip(&route.zones)
+            .map(|(o, &z)| {
+                let zone = mission.zone(o, z);
+                ZoneChoice {
+                    object: o.name.as_str().to_owned(),
+                    zone: usize::from(z.0) + 1,
+                    p_detect: zone.as_ref().map_or(0.0, |z| z.p_guaranteed),
+                    cubes: zone.map_or(0, |z| z.cubes.len()),
+                }
+            })
+            .collect();
+        Self {
+            mission: mission.name().to_owned(),
+            cubes_visited: trajectory
+                .samples
+                .iter()
+                .filter(|s| s.camera.is_some())
+                .count(),
+            cubes_total: route.targets.len(),
+            estimated_time_s: route.estimated_time_s,
+            zones,
+            planning,
+            rehearsal: None,
+            link: None,
+            verdict,
+        }
+    }
+
+    /// Writes `report.json`, `trajectory.csv` and the plots of the flight into `out`.
+    pub fn write(
+        &self,
+        out: &Path,
+        mission: &Mission,
+        route: &Route,
+        trajectory: &Trajectory,
+    ) -> Result<(), Box<dyn std::error::Error>> {
+        std::fs::create_dir_all(out)?;
+        std::fs::write(out.join("report.json"), serde_json::to_string_pretty(self)?)?;
+        trajectory.write_csv(std::io::BufWriter::new(std::fs::File::create(
+            out.join("trajectory.csv"),
+        )?))?;
+        crate::plots::write_plots(out, mission, &route.zones, trajectory)?;
+        Ok(())
+    }
+
+    /// A few lines for a person.
+    pub fn summary(&self) -> String {
+        let v = &self.verdict;
+        let zones: Vec<String> = self
+            .zones
+            .iter()
+            .map(|z| {
+                format!(
+                    "{} zone {} (p_d >= {:.3}, {} cubes)",
+                    z.object, z.zone, z.p_detect, z.cubes
+                )
+            })
+            .collect();
+        let held = match v.goal.held_from_step {
+            None => "never".to_owned(),
+            Some(s) if v.goal.held_by_deadline => format!("{s}, by T"),
+            Some(s) => format!("{s}, {} after T", s - u32::from(v.goal.latest_step)),
+        };
+        let mut text = format!(
+            "mission {}: {}\n  zones: {}\n  cubes visited {}/{}, all faces searched: {}, min p_d: {}\n  \
+             collisions: {}, in the goal from step {} (first entered at {}; window [{}, {}]), \
+             mission time {:.0} s, IFP {:.1}\n  \
+             planning: {} windows, {:.1} / {:.1} / {:.1} ms (median / p99 / max), fallbacks: \
+             {} incumbent, {} shifted, {} braking\n",
+            self.mission,
+            if v.passed { "PASSED" } else { "FAILED" },
+            zones.join("; "),
+            self.cubes_visited,
+            self.cubes_total,
+            v.all_faces_searched,
+            v.min_p_detect.map_or("-".to_owned(), |p| format!("{p:.3}")),
+            v.collisions,
+            held,
+            v.goal_reached_step.map_or("never".to_owned(), |s| s.to_string()),
+            v.goal.earliest_step,
+            v.goal.latest_step,
+            v.mission_time_s,
+            v.energy_ifp_n2,
+            self.planning.windows,
+            self.planning.window_ms.median,
+            self.planning.window_ms.p99,
+            self.planning.window_ms.max,
+            self.planning.fallbacks.incumbent,
+            self.planning.fallbacks.shifted,
+            self.planning.fallbacks.braking,
+        );
+        if let Some(r) = &self.rehearsal {
+            text.push_str(&format!(
+                "  rehearsal: flew the {} order with {} targets ahead at {} per step of time, \
+                 best of {} candidates ({:.1} s)\n",
+                r.chosen.order,
+                r.chosen.look_ahead,
+                r.chosen.time_price,
+                r.candidates.len(),
+                r.wall_s.unwrap_or(f64::NAN)
+            ));
+        }
+        if let Some(misses) = self.planning.deadline_misses {
+            text.push_str(&format!("  deadline misses: {misses}\n"));
+        }
+        if let Some(link) = &self.link {
+            text.push_str(&link.summary());
+        }
+        text
+    }
+}
