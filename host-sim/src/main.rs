@@ -310,9 +310,7 @@ fn fly_command(args: FlyArgs) -> ExitCode {
         if let Some(r) = &rehearsal {
             report.rehearsal = Some(r.figures.clone());
         }
-        report
-            .write(&out, &mission, &flight.route, &flight.trajectory)
-            .map_err(|e| host_sim::fly::FlyError(e.to_string()))?;
+        report.write(&out, &mission, &flight.route, &flight.trajectory)?;
         Ok(report)
     });
     match result {

@@ -10,6 +10,7 @@ pub mod link;
 pub mod planning;
 pub mod rehearsal;
 
+use std::io;
 use std::path::Path;
 
 use planner_core::horizon::Route;
@@ -61,6 +62,17 @@ pub struct ZoneChoice {
     pub cubes: usize,
 }
 
+/// Why the outputs of a flight could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// A file or folder could not be written.
+    #[error(transparent)]
+    Io(#[from] io::Error),
+    /// `report.json` could not be serialized.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
+
 impl Report {
     /// The report of a flight of `mission` along `route`: the judge's verdict on
     /// `trajectory` and the planning figures.
@@ -109,7 +121,7 @@ impl Report {
         mission: &Mission,
         route: &Route,
         trajectory: &Trajectory,
-    ) -> Result<(), Box<dyn std::error::Error>> {
+    ) -> Result<(), WriteError> {
         std::fs::create_dir_all(out)?;
         std::fs::write(out.join("report.json"), serde_json::to_string_pretty(self)?)?;
         trajectory.write_csv(std::io::BufWriter::new(std::fs::File::create(

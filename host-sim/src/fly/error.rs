@@ -1,0 +1,134 @@
+//! Why `host-sim fly` could not fly: one variant per failure, each keeping what failed
+//! as its [`source`](core::error::Error::source).
+
+use std::io;
+use std::path::PathBuf;
+
+use iceoryx2::port::listener::ListenerCreateError;
+use iceoryx2::port::notifier::NotifierCreateError;
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::port::{LoanError, SendError};
+use onboard::link::LinkError;
+use planner_core::horizon::{PlanError, RouteError};
+use planner_core::mission::{MissionError, UploadError};
+
+use crate::report::WriteError;
+
+/// Why `fly` could not fly.
+#[derive(Debug, thiserror::Error)]
+pub enum FlyError {
+    /// The ground rehearsal of the candidates failed.
+    #[error("rehearsal: {0}")]
+    Rehearsal(#[source] PlanError),
+    /// The mission refused the flight plan the rehearsal chose (boxed: a [`MissionError`]
+    /// carries its field path inline).
+    #[error("flight plan refused: {0}")]
+    FlightPlan(#[source] Box<MissionError>),
+    /// No route for onboard's settings.
+    #[error("no route: {0}")]
+    Route(#[source] RouteError),
+    /// The iceoryx2 root folder could not be made.
+    #[error("root {}: {source}", path.display())]
+    Root {
+        /// The folder.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: io::Error,
+    },
+    /// The mission could not be written as TOML for the child onboard.
+    #[error("cannot write the mission: {0}")]
+    MissionText(#[source] toml::ser::Error),
+    /// The mission file for the child onboard could not be written.
+    #[error("{}: {source}", path.display())]
+    MissionFile {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: io::Error,
+    },
+    /// The onboard executable beside this one could not be found.
+    #[error("cannot find onboard: {0}")]
+    OnboardPath(#[source] io::Error),
+    /// The onboard child could not be started.
+    #[error("cannot start {}: {source}", path.display())]
+    Start {
+        /// The executable.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: io::Error,
+    },
+    /// onboard's services or the FC's node could not be opened.
+    #[error("{0}")]
+    Link(#[from] LinkError),
+    /// A publisher could not be created.
+    #[error("{port}: {source:?}")]
+    Publisher {
+        /// Which.
+        port: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: PublisherCreateError,
+    },
+    /// A subscriber could not be created.
+    #[error("{port}: {source:?}")]
+    Subscriber {
+        /// Which.
+        port: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: SubscriberCreateError,
+    },
+    /// An event notifier could not be created.
+    #[error("{port}: {source:?}")]
+    Notifier {
+        /// Which.
+        port: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: NotifierCreateError,
+    },
+    /// An event listener could not be created.
+    #[error("{port}: {source:?}")]
+    Listener {
+        /// Which.
+        port: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: ListenerCreateError,
+    },
+    /// The onboard child exited before it came up.
+    #[error("onboard exited before it came up")]
+    ExitedBeforeUp,
+    /// onboard did not come up within [`STARTUP_WAIT`](super::STARTUP_WAIT), or the wait
+    /// was interrupted.
+    #[error("onboard did not come up")]
+    NotUp,
+    /// A state could not be sent.
+    #[error("state send: {0:?}")]
+    StateSend(#[source] SendError),
+    /// The mission could not be encoded for the upload.
+    #[error("cannot encode the mission: {0}")]
+    Encode(#[source] UploadError),
+    /// No room for the mission upload.
+    #[error("upload loan: {0:?}")]
+    UploadLoan(#[source] LoanError),
+    /// The mission upload could not be sent.
+    #[error("upload send: {0:?}")]
+    UploadSend(#[source] SendError),
+    /// onboard rejected the mission; its reason.
+    #[error("mission rejected: {0}")]
+    Rejected(String),
+    /// SIGINT or SIGTERM during the upload.
+    #[error("interrupted")]
+    Interrupted,
+    /// onboard did not answer the upload within [`STARTUP_WAIT`](super::STARTUP_WAIT).
+    #[error("no answer to the mission upload")]
+    NoUploadAnswer,
+    /// The report, the trajectory or the plots could not be written.
+    #[error("{0}")]
+    Write(#[from] WriteError),
+}

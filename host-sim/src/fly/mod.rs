@@ -1,0 +1,218 @@
+//! `host-sim fly`: the flight controller and vehicle against the onboard process, over
+//! iceoryx2 (docs/protocol.md).
+//!
+//! - The FC ticks at [`STATE_RATE_HZ`]; tick `k` is at FC time `k / 50` s exactly (no
+//!   accumulation, so step instants are exact multiples of `dT`). Each tick it drains
+//!   statuses and setpoints, publishes the state (noisy, see [`crate::disturbance`]), and in
+//!   lock-step waits up to [`LOCK_STEP_WAIT`] of wall time for the setpoint answering it.
+//!   When an answer does not come, the FC goes on at real-time pace (no more waiting) until
+//!   setpoints come again, so a dead planner costs wall time once, not per tick, and the
+//!   failsafe holds after 0.5 s as on a real vehicle. With `--speed X` it runs X times real
+//!   time and never waits.
+//! - onboard is started as a child (`--mission`, `--prefix`, `--root`, passthroughs), or with
+//!   `--connect` an onboard already running under the prefix is used and the mission is
+//!   uploaded (resent every 0.5 s until answered; a reject ends the run).
+//! - The flight ends when the planner says Done and the vehicle rests in the goal
+//!   (speed < 0.2 m/s), at the time limit (`2 T dT` by default), or when the child died
+//!   and the failsafe has held [`DEAD_PLANNER_HOLD_S`].
+//! - Fault injection for tests: `--kill-onboard-at S` sends SIGKILL to the child at FC time
+//!   S, `--restart-onboard-after S` starts a new one S later; `--pause-at S --pause-for S`
+//!   stops publishing states for a while.
+//!
+//! - `ports`: the FC's ports on onboard's services, the wait for onboard, the upload.
+//! - `child`: the onboard child.
+//! - `session`: the flight, tick by tick.
+//! - `error`: why `fly` could not fly.
+
+mod child;
+mod error;
+mod ports;
+mod session;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use onboard::contract::{PlanSourceCode, PlannerStatus};
+use planner_core::horizon::{plan_flight, HorizonSettings, PlanSource, Route};
+use planner_core::mission::Mission;
+use planner_core::rehearsal::choose;
+
+use crate::disturbance::Disturbances;
+use crate::report::{LinkFigures, PeriodFigures, Planning, RehearsalFigures, Report};
+use crate::trajectory::Trajectory;
+
+use child::Onboard;
+pub use error::FlyError;
+use ports::Ports;
+use session::Session;
+
+/// States per second of FC time.
+pub const STATE_RATE_HZ: f64 = 50.0;
+/// How long the FC waits, in lock-step, for the setpoint answering a state (wall time).
+pub const LOCK_STEP_WAIT: Duration = Duration::from_secs(1);
+/// How long the failsafe holds after the child died before the flight ends, FC seconds.
+pub const DEAD_PLANNER_HOLD_S: f64 = 2.0;
+/// Speed below which the vehicle rests, m/s.
+pub const REST_SPEED_MPS: f64 = 0.2;
+/// How long the FC waits for onboard to come up, wall time.
+pub const STARTUP_WAIT: Duration = Duration::from_secs(30);
+
+/// How `host-sim fly` runs.
+#[derive(Debug, Clone)]
+pub struct FlyOptions {
+    /// `Some(X)`: real time times X; `None`: lock-step.
+    pub speed: Option<f64>,
+    /// The onboard executable (default: beside this one).
+    pub onboard: Option<PathBuf>,
+    /// iceoryx2 prefix (default: unique per run).
+    pub prefix: Option<String>,
+    /// iceoryx2 root (default: a fresh temporary folder, removed after).
+    pub root: Option<PathBuf>,
+    /// Use an onboard already running under the prefix.
+    pub connect: bool,
+    /// Wind, noise, latency, drops.
+    pub disturbances: Disturbances,
+    /// Extra arguments for a child onboard (`--max-nodes`, `--budget-share`...).
+    pub onboard_args: Vec<String>,
+    /// End of the flight, FC seconds (default `4 T dT`: a flight that overruns `T`, or
+    /// restarts its planner, still ends in a verdict on the whole search).
+    pub time_limit_s: Option<f64>,
+    /// SIGKILL the child at this FC time.
+    pub kill_onboard_at_s: Option<f64>,
+    /// Start a new child this long after the kill, FC seconds.
+    pub restart_onboard_after_s: Option<f64>,
+    /// Stop publishing states at this FC time...
+    pub pause_at_s: Option<f64>,
+    /// ...for this long, FC seconds.
+    pub pause_for_s: f64,
+}
+
+/// A flown `fly`: samples, every status and the link's figures.
+pub struct FlownFlight {
+    /// One sample per FC tick.
+    pub trajectory: Trajectory,
+    /// Every status received.
+    pub statuses: Vec<PlannerStatus>,
+    /// The route (the same onboard computes from the mission).
+    pub route: Route,
+    /// The link.
+    pub link: LinkFigures,
+}
+
+impl FlownFlight {
+    /// The report: the judge on the samples, planning figures from onboard's statuses (one
+    /// per period: the last status of each period count).
+    pub fn report(&self, mission: &Mission) -> Report {
+        let mut periods: Vec<PeriodFigures> = Vec::new();
+        let mut last_period = 0;
+        for s in &self.statuses {
+            if s.periods == 0 || s.periods == last_period {
+                continue;
+            }
+            last_period = s.periods;
+            let source = match s.plan_source() {
+                Ok(PlanSourceCode::Optimal) => PlanSource::Optimal,
+                Ok(PlanSourceCode::Incumbent) => PlanSource::Incumbent { gap: s.gap },
+                Ok(PlanSourceCode::Shifted) => PlanSource::Shifted,
+                Ok(PlanSourceCode::Braking) => PlanSource::Braking,
+                _ => continue,
+            };
+            periods.push(PeriodFigures {
+                source,
+                solve_ms: s.last_solve_ms,
+                nodes: s.nodes,
+                window_error: None,
+                solids_left_out: None,
+            });
+        }
+        let misses = self.statuses.iter().map(|s| s.deadline_misses).max();
+        let mut report = Report::new(
+            mission,
+            &self.route,
+            &self.trajectory,
+            Planning::of(&periods, Some(misses.unwrap_or(0))),
+        );
+        report.link = Some(self.link.clone());
+        report
+    }
+}
+
+/// A mission rehearsed on the ground for onboard, as `plan` rehearses it.
+pub struct Rehearsed {
+    /// The mission, carrying the chosen flight plan.
+    pub mission: Mission,
+    /// What was rehearsed and chosen.
+    pub figures: RehearsalFigures,
+}
+
+/// Rehearses the candidates of `mission` with onboard's default settings (`max_nodes`
+/// as passed to it) on the nominal model ([`planner_core::rehearsal::choose`]) and returns
+/// the mission carrying the chosen flight plan, for upload.
+pub fn rehearse_for_onboard(
+    mission: &Mission,
+    max_nodes: Option<u64>,
+) -> Result<Rehearsed, FlyError> {
+    let mut settings = HorizonSettings::default();
+    if let Some(n) = max_nodes {
+        settings.max_nodes = n;
+    }
+    let started = Instant::now();
+    let max_steps = 2 * usize::from(mission.horizon_steps);
+    let choice = choose(mission, &settings, max_steps).map_err(FlyError::Rehearsal)?;
+    let mission = mission
+        .with_flight_plan(Some(choice.chosen.flight_plan()))
+        .map_err(|e| FlyError::FlightPlan(Box::new(e)))?;
+    let mut figures = RehearsalFigures::of(&choice);
+    figures.wall_s = Some(started.elapsed().as_secs_f64());
+    Ok(Rehearsed { mission, figures })
+}
+
+/// Flies `mission` against onboard: a child onboard reads it, flight plan included, from
+/// `mission.toml` in the root folder; a connected one has it uploaded.
+pub fn fly(mission: &Mission, opts: &FlyOptions) -> Result<FlownFlight, FlyError> {
+    // The route onboard flies: its own defaults, as the mission's flight plan amends them.
+    let (route, _) = plan_flight(mission, &HorizonSettings::default()).map_err(FlyError::Route)?;
+    let pid = std::process::id();
+    let prefix = opts
+        .prefix
+        .clone()
+        .unwrap_or_else(|| format!("sp_fly_{pid}_"));
+    let (root, own_root) = match &opts.root {
+        Some(r) => (r.clone(), false),
+        None => (
+            std::env::temp_dir().join(format!("searchplan-fly-{pid}")),
+            true,
+        ),
+    };
+    std::fs::create_dir_all(&root).map_err(|source| FlyError::Root {
+        path: root.clone(),
+        source,
+    })?;
+    let result = fly_in(mission, opts, route, &prefix, &root);
+    if own_root {
+        std::fs::remove_dir_all(&root).ok();
+    }
+    result
+}
+
+/// Flies `mission` with the link under `prefix` and `root`: opens the ports, starts (or
+/// connects to and uploads to) onboard, and flies the session.
+fn fly_in(
+    mission: &Mission,
+    opts: &FlyOptions,
+    route: Route,
+    prefix: &str,
+    root: &Path,
+) -> Result<FlownFlight, FlyError> {
+    let ports = Ports::open(prefix, root)?;
+    let mut onboard = if opts.connect {
+        Onboard::connected()
+    } else {
+        Onboard::spawn(mission, opts, prefix, root)?
+    };
+    ports.await_onboard(&mut onboard)?;
+    if opts.connect {
+        ports.upload(mission)?;
+    }
+    Session::new(mission, opts, &ports, onboard).run(route)
+}

@@ -1,0 +1,181 @@
+//! The flight controller's ports on onboard's services ([`onboard::link`], docs/protocol.md):
+//! opened once, then used to wait for onboard, to upload the mission and, every tick, to
+//! publish the state and take setpoints and statuses.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use onboard::contract::{PlannerStatus, Setpoint, UploadFrame, UploadReply, VehicleState};
+use onboard::link::{open_services, upload_publisher, LinkConfig, Services};
+use planner_core::limits::MAX_MISSION_BYTES;
+use planner_core::mission::Mission;
+
+use super::child::Onboard;
+use super::{FlyError, STARTUP_WAIT};
+
+/// The FC's node and ports.
+pub(super) struct Ports {
+    pub(super) node: Node<ipc::Service>,
+    services: Services,
+    pub(super) state_pub: Publisher<ipc::Service, VehicleState, ()>,
+    pub(super) state_note: Notifier<ipc::Service>,
+    pub(super) sp_sub: Subscriber<ipc::Service, Setpoint, ()>,
+    pub(super) sp_listen: Listener<ipc::Service>,
+    pub(super) status_sub: Subscriber<ipc::Service, PlannerStatus, ()>,
+    pub(super) reply_sub: Subscriber<ipc::Service, UploadReply, ()>,
+}
+
+impl Ports {
+    /// The node `host-sim-fc` under `prefix` and `root`, every service of the contract and
+    /// the FC's ports on them.
+    pub(super) fn open(prefix: &str, root: &Path) -> Result<Self, FlyError> {
+        let config = LinkConfig {
+            prefix: prefix.to_owned(),
+            root: Some(root.to_path_buf()),
+        };
+        let node = config.node("host-sim-fc")?;
+        let services = open_services(&node)?;
+        let subscriber = |port: &'static str| move |source| FlyError::Subscriber { port, source };
+        let state_pub = services
+            .state
+            .data
+            .publisher_builder()
+            .create()
+            .map_err(|source| FlyError::Publisher {
+                port: "state publisher",
+                source,
+            })?;
+        let state_note = services
+            .state
+            .event
+            .notifier_builder()
+            .create()
+            .map_err(|source| FlyError::Notifier {
+                port: "state notifier",
+                source,
+            })?;
+        let sp_sub = services
+            .setpoint
+            .data
+            .subscriber_builder()
+            .create()
+            .map_err(subscriber("setpoint subscriber"))?;
+        let sp_listen = services
+            .setpoint
+            .event
+            .listener_builder()
+            .create()
+            .map_err(|source| FlyError::Listener {
+                port: "setpoint listener",
+                source,
+            })?;
+        let status_sub = services
+            .status
+            .data
+            .subscriber_builder()
+            .create()
+            .map_err(subscriber("status subscriber"))?;
+        let reply_sub = services
+            .reply
+            .data
+            .subscriber_builder()
+            .create()
+            .map_err(subscriber("reply subscriber"))?;
+        Ok(Self {
+            node,
+            services,
+            state_pub,
+            state_note,
+            sp_sub,
+            sp_listen,
+            status_sub,
+            reply_sub,
+        })
+    }
+
+    /// Waits up to [`STARTUP_WAIT`] for onboard to come up: its state subscriber and
+    /// setpoint publisher.
+    pub(super) fn await_onboard(&self, onboard: &mut Onboard) -> Result<(), FlyError> {
+        let started = Instant::now();
+        loop {
+            let up = self
+                .services
+                .state
+                .data
+                .dynamic_config()
+                .number_of_subscribers()
+                > 0
+                && self
+                    .services
+                    .setpoint
+                    .data
+                    .dynamic_config()
+                    .number_of_publishers()
+                    > 0;
+            if up {
+                return Ok(());
+            }
+            if onboard.died() {
+                return Err(FlyError::ExitedBeforeUp);
+            }
+            if started.elapsed() > STARTUP_WAIT
+                || self.node.wait(Duration::from_millis(10)).is_err()
+            {
+                return Err(FlyError::NotUp);
+            }
+        }
+    }
+
+    /// Uploads `mission` until onboard answers (resent every 0.5 s, for up to
+    /// [`STARTUP_WAIT`]); an accept goes on, a reject is an error.
+    pub(super) fn upload(&self, mission: &Mission) -> Result<(), FlyError> {
+        let publisher = upload_publisher(&self.services)?;
+        let notifier = self
+            .services
+            .upload
+            .event
+            .notifier_builder()
+            .create()
+            .map_err(|source| FlyError::Notifier {
+                port: "upload notifier",
+                source,
+            })?;
+        let mut buf = vec![0u8; MAX_MISSION_BYTES];
+        let bytes = mission.encode(&mut buf).map_err(FlyError::Encode)?;
+        let id = u64::from(std::process::id()) << 16 | 1;
+        let frame = UploadFrame { id, mission: bytes };
+        let started = Instant::now();
+        while started.elapsed() < STARTUP_WAIT {
+            let mut loan = publisher
+                .loan_slice_uninit(frame.len())
+                .map_err(FlyError::UploadLoan)?
+                .write_from_fn(|_| 0);
+            frame.write(loan.payload_mut());
+            loan.send().map_err(FlyError::UploadSend)?;
+            let _ = notifier.notify();
+            let resend = Instant::now() + Duration::from_millis(500);
+            while Instant::now() < resend {
+                while let Ok(Some(reply)) = self.reply_sub.receive() {
+                    let r = *reply.payload();
+                    if r.upload_id != id {
+                        continue;
+                    }
+                    return if r.accepted == 1 {
+                        Ok(())
+                    } else {
+                        Err(FlyError::Rejected(r.text().to_string()))
+                    };
+                }
+                if self.node.wait(Duration::from_millis(10)).is_err() {
+                    return Err(FlyError::Interrupted);
+                }
+            }
+        }
+        Err(FlyError::NoUploadAnswer)
+    }
+}
