@@ -10,17 +10,16 @@
 //! columns hold the optical axis (a unit vector, world frame) when it fired and are empty
 //! otherwise.
 
-use std::fmt;
-use std::io::{self, BufRead, BufReader, BufWriter, Read, Write};
+use std::io::{Read, Write};
 
 use planner_core::geometry::{FaceDir, Point};
 use serde::{Deserialize, Serialize};
 
-/// The CSV header line [`Trajectory::write_csv`] writes and [`Trajectory::read_csv`] expects.
+/// The CSV header line [`Trajectory::write_csv`] writes (the csv crate writes it from the
+/// field names of the row, so the two agree by construction; the tests check it) and
+/// [`Trajectory::read_csv`] expects.
 pub const CSV_HEADER: &str = "time_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,ux_n,uy_n,uz_n,\
 heading_rad,camera_trigger,look_x,look_y,look_z";
-
-const CSV_COLUMNS: usize = 15;
 
 /// A camera trigger: the camera took a picture at this sample, looking along `optical_axis`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -95,16 +94,19 @@ pub struct Trajectory {
 }
 
 /// Why a trajectory CSV could not be read.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum CsvError {
     /// Reading failed.
-    Io(io::Error),
+    #[error("cannot read the trajectory: {0}")]
+    Read(#[source] csv::Error),
     /// The first line is not [`CSV_HEADER`].
+    #[error("not a trajectory CSV: header is {found:?}, expected {CSV_HEADER:?}")]
     Header {
         /// What the first line held.
         found: String,
     },
     /// A row has the wrong number of columns.
+    #[error("line {line}: {found} columns, expected {}", CSV_HEADER.split(',').count())]
     Columns {
         /// 1-based line number.
         line: usize,
@@ -112,6 +114,7 @@ pub enum CsvError {
         found: usize,
     },
     /// A field is not a valid value for its column.
+    #[error("line {line}: column {column}: invalid value {text:?}")]
     Field {
         /// 1-based line number.
         line: usize,
@@ -119,42 +122,11 @@ pub enum CsvError {
         column: &'static str,
         /// The field's text.
         text: String,
+        /// The parser's error, when the text is no value of the column's type (none when
+        /// the look columns disagree with `camera_trigger`).
+        #[source]
+        source: Option<csv::Error>,
     },
-}
-
-impl fmt::Display for CsvError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            CsvError::Io(e) => write!(f, "cannot read the trajectory: {e}"),
-            CsvError::Header { found } => {
-                write!(
-                    f,
-                    "not a trajectory CSV: header is {found:?}, expected {CSV_HEADER:?}"
-                )
-            }
-            CsvError::Columns { line, found } => {
-                write!(f, "line {line}: {found} columns, expected {CSV_COLUMNS}")
-            }
-            CsvError::Field { line, column, text } => {
-                write!(f, "line {line}: column {column}: invalid value {text:?}")
-            }
-        }
-    }
-}
-
-impl std::error::Error for CsvError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            CsvError::Io(e) => Some(e),
-            _ => None,
-        }
-    }
-}
-
-impl From<io::Error> for CsvError {
-    fn from(e: io::Error) -> Self {
-        CsvError::Io(e)
-    }
 }
 
 impl Trajectory {
@@ -164,102 +136,162 @@ impl Trajectory {
     }
 
     /// Writes every sample as CSV (see the module documentation for the columns).
-    pub fn write_csv(&self, w: impl Write) -> io::Result<()> {
-        let mut w = BufWriter::new(w);
-        writeln!(w, "{CSV_HEADER}")?;
-        for s in &self.samples {
-            let [x, y, z] = s.position_m;
-            let [vx, vy, vz] = s.velocity_mps;
-            let [ux, uy, uz] = s.input_n;
-            write!(
-                w,
-                "{},{x},{y},{z},{vx},{vy},{vz},{ux},{uy},{uz},{}",
-                s.time_s, s.heading_rad
-            )?;
-            match s.camera {
-                Some(shot) => {
-                    let [lx, ly, lz] = shot.optical_axis;
-                    writeln!(w, ",1,{lx},{ly},{lz}")?;
-                }
-                None => writeln!(w, ",0,,,")?,
-            }
+    pub fn write_csv(&self, w: impl Write) -> Result<(), csv::Error> {
+        let mut w = csv::Writer::from_writer(w);
+        if self.samples.is_empty() {
+            // The header is written with the first row; without one, by itself.
+            w.write_record(CSV_HEADER.split(','))?;
         }
-        w.flush()
+        for s in &self.samples {
+            w.serialize(Row::from(s))?;
+        }
+        w.flush()?;
+        Ok(())
     }
 
-    /// Reads a trajectory written by [`Trajectory::write_csv`]. Blank lines are skipped;
-    /// `\r\n` line ends are accepted.
+    /// Reads a trajectory written by [`Trajectory::write_csv`]. Blank lines are skipped,
+    /// fields trimmed; `\r\n` line ends are accepted.
     pub fn read_csv(r: impl Read) -> Result<Trajectory, CsvError> {
-        let mut lines = BufReader::new(r).lines();
-        let header = lines.next().transpose()?.unwrap_or_default();
-        if header.trim_end() != CSV_HEADER {
-            return Err(CsvError::Header { found: header });
+        let mut rows = csv::ReaderBuilder::new()
+            .trim(csv::Trim::All)
+            .from_reader(r);
+        let header = rows.headers().map_err(CsvError::Read)?.clone();
+        if !header.iter().eq(CSV_HEADER.split(',')) {
+            let found = header.iter().collect::<Vec<_>>().join(",");
+            return Err(CsvError::Header { found });
         }
         let mut samples = Vec::new();
-        for (i, line) in lines.enumerate() {
-            let line = line?;
-            let line_no = i + 2;
-            let text = line.trim_end();
-            if text.is_empty() {
-                continue;
-            }
-            samples.push(parse_row(text, line_no)?);
+        for record in rows.records() {
+            let record = record.map_err(|e| match e.kind() {
+                csv::ErrorKind::UnequalLengths { pos, len, .. } => CsvError::Columns {
+                    line: pos.as_ref().map_or(0, |p| p.line() as usize),
+                    found: *len as usize,
+                },
+                _ => CsvError::Read(e),
+            })?;
+            let line = record.position().map_or(0, |p| p.line() as usize);
+            let bad = |k: usize, source: Option<csv::Error>| CsvError::Field {
+                line,
+                column: CSV_HEADER.split(',').nth(k).unwrap_or_default(),
+                text: record.get(k).unwrap_or_default().to_owned(),
+                source,
+            };
+            let row: Row = record.deserialize(Some(&header)).map_err(|e| {
+                let field = match e.kind() {
+                    csv::ErrorKind::Deserialize { err, .. } => err.field(),
+                    _ => None,
+                };
+                bad(field.map_or(0, |k| k as usize), Some(e))
+            })?;
+            samples.push(row.sample(|k| bad(k, None))?);
         }
         Ok(Trajectory { samples })
     }
 }
 
-const COLUMN_NAMES: [&str; CSV_COLUMNS] = [
-    "time_s",
-    "x_m",
-    "y_m",
-    "z_m",
-    "vx_mps",
-    "vy_mps",
-    "vz_mps",
-    "ux_n",
-    "uy_n",
-    "uz_n",
-    "heading_rad",
-    "camera_trigger",
-    "look_x",
-    "look_y",
-    "look_z",
-];
+/// One row of the CSV, one field per column: the field names are the column names.
+#[derive(Serialize, Deserialize)]
+struct Row {
+    time_s: Real,
+    x_m: Real,
+    y_m: Real,
+    z_m: Real,
+    vx_mps: Real,
+    vy_mps: Real,
+    vz_mps: Real,
+    ux_n: Real,
+    uy_n: Real,
+    uz_n: Real,
+    heading_rad: Real,
+    camera_trigger: Trigger,
+    look_x: Option<Real>,
+    look_y: Option<Real>,
+    look_z: Option<Real>,
+}
 
-fn parse_row(text: &str, line: usize) -> Result<Sample, CsvError> {
-    let fields: Vec<&str> = text.split(',').map(str::trim).collect();
-    if fields.len() != CSV_COLUMNS {
-        return Err(CsvError::Columns {
-            line,
-            found: fields.len(),
-        });
+/// The column of `look_x`; `look_y` and `look_z` follow.
+const LOOK_COLUMN: usize = 12;
+
+/// A number, written in Rust's shortest round-trip form (its `Display`: `0`, `32.8`, never
+/// an exponent) and read by `str::parse`, so a CSV gives back every sample bit for bit.
+#[derive(Clone, Copy, Deserialize)]
+#[serde(transparent)]
+struct Real(f64);
+
+impl Serialize for Real {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(&self.0)
     }
-    let bad = |k: usize| CsvError::Field {
-        line,
-        column: COLUMN_NAMES[k],
-        text: fields[k].to_owned(),
-    };
-    let num = |k: usize| fields[k].parse::<f64>().map_err(|_| bad(k));
-    let vec3 = |k: usize| -> Result<[f64; 3], CsvError> { Ok([num(k)?, num(k + 1)?, num(k + 2)?]) };
-    let camera = match fields[11] {
-        "1" | "true" => Some(CameraShot {
-            optical_axis: vec3(12)?,
-        }),
-        "0" | "false" => {
-            if let Some(k) = (12..15).find(|&k| !fields[k].is_empty()) {
-                return Err(bad(k));
-            }
-            None
+}
+
+/// `camera_trigger`: `1` when the camera fired (`true` is read too), else `0` (or `false`).
+#[derive(Clone, Copy, Serialize, Deserialize)]
+enum Trigger {
+    #[serde(rename = "0", alias = "false")]
+    Off,
+    #[serde(rename = "1", alias = "true")]
+    Fired,
+}
+
+impl From<&Sample> for Row {
+    fn from(s: &Sample) -> Self {
+        let [x_m, y_m, z_m] = s.position_m.map(Real);
+        let [vx_mps, vy_mps, vz_mps] = s.velocity_mps.map(Real);
+        let [ux_n, uy_n, uz_n] = s.input_n.map(Real);
+        let look = s.camera.map(|shot| shot.optical_axis.map(Real));
+        let [look_x, look_y, look_z] = [0, 1, 2].map(|k| look.map(|l| l[k]));
+        Self {
+            time_s: Real(s.time_s),
+            x_m,
+            y_m,
+            z_m,
+            vx_mps,
+            vy_mps,
+            vz_mps,
+            ux_n,
+            uy_n,
+            uz_n,
+            heading_rad: Real(s.heading_rad),
+            camera_trigger: if s.camera.is_some() {
+                Trigger::Fired
+            } else {
+                Trigger::Off
+            },
+            look_x,
+            look_y,
+            look_z,
         }
-        _ => return Err(bad(11)),
-    };
-    Ok(Sample {
-        time_s: num(0)?,
-        position_m: vec3(1)?,
-        velocity_mps: vec3(4)?,
-        input_n: vec3(7)?,
-        heading_rad: num(10)?,
-        camera,
-    })
+    }
+}
+
+impl Row {
+    /// The sample; the look columns must be given when the camera fired and empty
+    /// otherwise (else `bad` of the first column that is not).
+    fn sample(self, bad: impl Fn(usize) -> CsvError) -> Result<Sample, CsvError> {
+        let look = [self.look_x, self.look_y, self.look_z];
+        let camera = match self.camera_trigger {
+            Trigger::Fired => {
+                let mut axis = [0.0; 3];
+                for (k, v) in look.iter().enumerate() {
+                    axis[k] = v.ok_or_else(|| bad(LOOK_COLUMN + k))?.0;
+                }
+                Some(CameraShot { optical_axis: axis })
+            }
+            Trigger::Off => {
+                if let Some(k) = look.iter().position(Option::is_some) {
+                    return Err(bad(LOOK_COLUMN + k));
+                }
+                None
+            }
+        };
+        let real3 = |v: [Real; 3]| v.map(|r| r.0);
+        Ok(Sample {
+            time_s: self.time_s.0,
+            position_m: real3([self.x_m, self.y_m, self.z_m]),
+            velocity_mps: real3([self.vx_mps, self.vy_mps, self.vz_mps]),
+            input_n: real3([self.ux_n, self.uy_n, self.uz_n]),
+            heading_rad: self.heading_rad.0,
+            camera,
+        })
+    }
 }

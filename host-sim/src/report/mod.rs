@@ -71,6 +71,9 @@ pub enum WriteError {
     /// `report.json` could not be serialized.
     #[error(transparent)]
     Json(#[from] serde_json::Error),
+    /// `trajectory.csv` could not be written.
+    #[error(transparent)]
+    Csv(#[from] csv::Error),
 }
 
 impl Report {
