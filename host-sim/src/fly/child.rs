@@ -8,7 +8,8 @@ use std::time::{Duration, Instant};
 
 use planner_core::mission::Mission;
 
-use super::{FlyError, FlyOptions};
+use super::error::FlyError;
+use super::options::FlyOptions;
 
 /// The onboard child and how to start it again; with `--connect`, neither.
 pub(super) struct Onboard {

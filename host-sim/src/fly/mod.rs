@@ -19,6 +19,8 @@
 //!   S, `--restart-onboard-after S` starts a new one S later; `--pause-at S --pause-for S`
 //!   stops publishing states for a while.
 //!
+//! - `options`: [`FlyOptions`] and the loop's constants; `flown`: [`FlownFlight`], what a
+//!   flight gives back, and its report.
 //! - `ports`: the FC's ports on onboard's services, the wait for onboard, the upload.
 //! - `child`: the onboard child.
 //! - `session`: the flight, tick by tick.
@@ -26,116 +28,28 @@
 
 mod child;
 mod error;
+mod flown;
+mod options;
 mod ports;
 mod session;
 
-use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::path::Path;
+use std::time::Instant;
 
-use onboard::contract::{PlanSourceCode, PlannerStatus};
-use planner_core::horizon::{plan_flight, HorizonSettings, PlanSource, Route};
+use planner_core::horizon::{plan_flight, HorizonSettings, Route};
 use planner_core::mission::Mission;
 use planner_core::rehearsal::choose;
 
-use crate::disturbance::Disturbances;
-use crate::report::{LinkFigures, PeriodFigures, Planning, RehearsalFigures, Report};
-use crate::trajectory::Trajectory;
+use crate::report::RehearsalFigures;
 
 use child::Onboard;
 pub use error::FlyError;
+pub use flown::FlownFlight;
+pub use options::{
+    FlyOptions, DEAD_PLANNER_HOLD_S, LOCK_STEP_WAIT, REST_SPEED_MPS, STARTUP_WAIT, STATE_RATE_HZ,
+};
 use ports::Ports;
 use session::Session;
-
-/// States per second of FC time.
-pub const STATE_RATE_HZ: f64 = 50.0;
-/// How long the FC waits, in lock-step, for the setpoint answering a state (wall time).
-pub const LOCK_STEP_WAIT: Duration = Duration::from_secs(1);
-/// How long the failsafe holds after the child died before the flight ends, FC seconds.
-pub const DEAD_PLANNER_HOLD_S: f64 = 2.0;
-/// Speed below which the vehicle rests, m/s.
-pub const REST_SPEED_MPS: f64 = 0.2;
-/// How long the FC waits for onboard to come up, wall time.
-pub const STARTUP_WAIT: Duration = Duration::from_secs(30);
-
-/// How `host-sim fly` runs.
-#[derive(Debug, Clone)]
-pub struct FlyOptions {
-    /// `Some(X)`: real time times X; `None`: lock-step.
-    pub speed: Option<f64>,
-    /// The onboard executable (default: beside this one).
-    pub onboard: Option<PathBuf>,
-    /// iceoryx2 prefix (default: unique per run).
-    pub prefix: Option<String>,
-    /// iceoryx2 root (default: a fresh temporary folder, removed after).
-    pub root: Option<PathBuf>,
-    /// Use an onboard already running under the prefix.
-    pub connect: bool,
-    /// Wind, noise, latency, drops.
-    pub disturbances: Disturbances,
-    /// Extra arguments for a child onboard (`--max-nodes`, `--budget-share`...).
-    pub onboard_args: Vec<String>,
-    /// End of the flight, FC seconds (default `4 T dT`: a flight that overruns `T`, or
-    /// restarts its planner, still ends in a verdict on the whole search).
-    pub time_limit_s: Option<f64>,
-    /// SIGKILL the child at this FC time.
-    pub kill_onboard_at_s: Option<f64>,
-    /// Start a new child this long after the kill, FC seconds.
-    pub restart_onboard_after_s: Option<f64>,
-    /// Stop publishing states at this FC time...
-    pub pause_at_s: Option<f64>,
-    /// ...for this long, FC seconds.
-    pub pause_for_s: f64,
-}
-
-/// A flown `fly`: samples, every status and the link's figures.
-pub struct FlownFlight {
-    /// One sample per FC tick.
-    pub trajectory: Trajectory,
-    /// Every status received.
-    pub statuses: Vec<PlannerStatus>,
-    /// The route (the same onboard computes from the mission).
-    pub route: Route,
-    /// The link.
-    pub link: LinkFigures,
-}
-
-impl FlownFlight {
-    /// The report: the judge on the samples, planning figures from onboard's statuses (one
-    /// per period: the last status of each period count).
-    pub fn report(&self, mission: &Mission) -> Report {
-        let mut periods: Vec<PeriodFigures> = Vec::new();
-        let mut last_period = 0;
-        for s in &self.statuses {
-            if s.periods == 0 || s.periods == last_period {
-                continue;
-            }
-            last_period = s.periods;
-            let source = match s.plan_source() {
-                Ok(PlanSourceCode::Optimal) => PlanSource::Optimal,
-                Ok(PlanSourceCode::Incumbent) => PlanSource::Incumbent { gap: s.gap },
-                Ok(PlanSourceCode::Shifted) => PlanSource::Shifted,
-                Ok(PlanSourceCode::Braking) => PlanSource::Braking,
-                _ => continue,
-            };
-            periods.push(PeriodFigures {
-                source,
-                solve_ms: s.last_solve_ms,
-                nodes: s.nodes,
-                window_error: None,
-                solids_left_out: None,
-            });
-        }
-        let misses = self.statuses.iter().map(|s| s.deadline_misses).max();
-        let mut report = Report::new(
-            mission,
-            &self.route,
-            &self.trajectory,
-            Planning::of(&periods, Some(misses.unwrap_or(0))),
-        );
-        report.link = Some(self.link.clone());
-        report
-    }
-}
 
 /// A mission rehearsed on the ground for onboard, as `plan` rehearses it.
 pub struct Rehearsed {

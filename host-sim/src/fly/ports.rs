@@ -16,7 +16,8 @@ use planner_core::limits::MAX_MISSION_BYTES;
 use planner_core::mission::Mission;
 
 use super::child::Onboard;
-use super::{FlyError, STARTUP_WAIT};
+use super::error::FlyError;
+use super::options::STARTUP_WAIT;
 
 /// The FC's node and ports.
 pub(super) struct Ports {

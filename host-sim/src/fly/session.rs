@@ -15,11 +15,12 @@ use planner_core::horizon::Route;
 use planner_core::mission::Mission;
 
 use super::child::Onboard;
-use super::ports::Ports;
-use super::{
-    FlownFlight, FlyError, FlyOptions, DEAD_PLANNER_HOLD_S, LOCK_STEP_WAIT, REST_SPEED_MPS,
-    STATE_RATE_HZ,
+use super::error::FlyError;
+use super::flown::FlownFlight;
+use super::options::{
+    FlyOptions, DEAD_PLANNER_HOLD_S, LOCK_STEP_WAIT, REST_SPEED_MPS, STATE_RATE_HZ,
 };
+use super::ports::Ports;
 use crate::disturbance::SplitMix64;
 use crate::fc::FlightController;
 use crate::report::{

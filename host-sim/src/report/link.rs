@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use super::Quantiles;
+use super::planning::Quantiles;
 
 /// Why a flight ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

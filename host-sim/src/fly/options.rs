@@ -1,0 +1,47 @@
+//! How `host-sim fly` runs: its options and the constants of the flight controller's loop.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crate::disturbance::Disturbances;
+
+/// States per second of FC time.
+pub const STATE_RATE_HZ: f64 = 50.0;
+/// How long the FC waits, in lock-step, for the setpoint answering a state (wall time).
+pub const LOCK_STEP_WAIT: Duration = Duration::from_secs(1);
+/// How long the failsafe holds after the child died before the flight ends, FC seconds.
+pub const DEAD_PLANNER_HOLD_S: f64 = 2.0;
+/// Speed below which the vehicle rests, m/s.
+pub const REST_SPEED_MPS: f64 = 0.2;
+/// How long the FC waits for onboard to come up, wall time.
+pub const STARTUP_WAIT: Duration = Duration::from_secs(30);
+
+/// How `host-sim fly` runs.
+#[derive(Debug, Clone)]
+pub struct FlyOptions {
+    /// `Some(X)`: real time times X; `None`: lock-step.
+    pub speed: Option<f64>,
+    /// The onboard executable (default: beside this one).
+    pub onboard: Option<PathBuf>,
+    /// iceoryx2 prefix (default: unique per run).
+    pub prefix: Option<String>,
+    /// iceoryx2 root (default: a fresh temporary folder, removed after).
+    pub root: Option<PathBuf>,
+    /// Use an onboard already running under the prefix.
+    pub connect: bool,
+    /// Wind, noise, latency, drops.
+    pub disturbances: Disturbances,
+    /// Extra arguments for a child onboard (`--max-nodes`, `--budget-share`...).
+    pub onboard_args: Vec<String>,
+    /// End of the flight, FC seconds (default `4 T dT`: a flight that overruns `T`, or
+    /// restarts its planner, still ends in a verdict on the whole search).
+    pub time_limit_s: Option<f64>,
+    /// SIGKILL the child at this FC time.
+    pub kill_onboard_at_s: Option<f64>,
+    /// Start a new child this long after the kill, FC seconds.
+    pub restart_onboard_after_s: Option<f64>,
+    /// Stop publishing states at this FC time...
+    pub pause_at_s: Option<f64>,
+    /// ...for this long, FC seconds.
+    pub pause_for_s: f64,
+}
