@@ -268,26 +268,17 @@ impl Zone {
 }
 
 /// Why zones could not be built.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum ZoneError {
     /// A fixed capacity was exceeded.
+    #[error("more than {max} allowed (planner capacity {limit})")]
     Capacity {
         /// The constant of [`crate::limits`].
         limit: &'static str,
         /// Its value.
         max: usize,
     },
-}
-
-impl core::fmt::Display for ZoneError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            ZoneError::Capacity { limit, max } => {
-                write!(f, "more than {max} allowed (planner capacity {limit})")
-            }
-        }
-    }
 }
 
 /// What zones are built around: an object, its searched faces, the camera, the required `Q`

@@ -11,8 +11,12 @@ use crate::mission::spec::Name;
 pub type FieldPath = String<64>;
 
 /// A refused mission: which field, and why.
-#[derive(Debug, Clone, PartialEq)]
+///
+/// The message includes the problem's, so the problem is not also its source (it would
+/// print twice).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[error("{field}: {problem}")]
 pub struct MissionError {
     /// Where in the mission file.
     pub field: FieldPath,
@@ -21,18 +25,23 @@ pub struct MissionError {
 }
 
 /// What is wrong with a field.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Problem {
     /// A list or name that must have entries is empty.
+    #[error("must not be empty")]
     Empty,
     /// NaN or infinite.
+    #[error("must be a finite number")]
     NotFinite,
     /// Must be greater than zero.
+    #[error("must be positive, got {0}")]
     NotPositive(f64),
     /// Must be zero or more.
+    #[error("must not be negative, got {0}")]
     Negative(f64),
     /// Must lie in `[min, max]`.
+    #[error("must lie in [{min}, {max}], got {value}")]
     OutOfRange {
         /// The value given.
         value: f64,
@@ -42,15 +51,26 @@ pub enum Problem {
         max: f64,
     },
     /// `min` is not below `max` on this axis.
+    #[error("min must be below max along {0:?}")]
     EmptyBox(Axis),
     /// Not inside the world box.
+    #[error("must lie inside the world box")]
     OutsideWorld,
     /// Not where the vehicle's centre may be: inside the world less the vehicle radius and
     /// below the ceiling.
+    #[error(
+        "must lie where the vehicle can be: inside the world less the vehicle radius, \
+         below the ceiling"
+    )]
     OutsideEnvelope,
     /// Inside this obstacle or object, inflated by the vehicle radius and margin.
+    #[error("lies inside `{0}` (inflated by the vehicle radius and safety margin)")]
     InsideObstacle(Name),
     /// The largest upward force does not exceed gravity `m g`.
+    #[error(
+        "the vehicle cannot hover: largest upward force {max_n} N does not exceed \
+         m g = {needed_n:.3} N"
+    )]
     CannotHover {
         /// Largest upward force, newtons.
         max_n: f64,
@@ -58,6 +78,10 @@ pub enum Problem {
         needed_n: f64,
     },
     /// The smallest upward force is above `m g`: the vehicle cannot descend.
+    #[error(
+        "the vehicle cannot descend: smallest upward force {min_n} N is above \
+         m g = {needed_n:.3} N"
+    )]
     CannotDescend {
         /// Smallest upward force, newtons.
         min_n: f64,
@@ -65,12 +89,19 @@ pub enum Problem {
         needed_n: f64,
     },
     /// A face is named twice.
+    #[error("face `{}` is named twice", .0.name())]
     DuplicateFace(FaceDir),
     /// Both `zones` and `zone_count` are given.
+    #[error("give either `zones` or `zone_count`, not both")]
     ZonesTwice,
     /// Neither `zones` nor `zone_count` is given.
+    #[error("give `zones` (a table) or `zone_count` (quantised p_d)")]
     ZonesMissing,
     /// No zone guarantees the required `Q` from regions inside the flight envelope.
+    #[error(
+        "no zone guarantees Q = {q} from inside the flight envelope (the best \
+         guarantees p_d = {best:.3})"
+    )]
     NoZoneMeetsQ {
         /// The required `Q`.
         q: f64,
@@ -78,6 +109,7 @@ pub enum Problem {
         best: f64,
     },
     /// A fixed capacity is exceeded.
+    #[error("more than {max} needed: the planner's capacity {limit} is {max}")]
     Capacity {
         /// The constant of [`crate::limits`].
         limit: &'static str,
@@ -85,6 +117,7 @@ pub enum Problem {
         max: usize,
     },
     /// `[tau, T]` is not a window inside `[1, horizon_steps]`.
+    #[error("[{earliest}, {latest}] must satisfy 1 <= tau <= T <= horizon_steps = {horizon}")]
     BadWindow {
         /// `tau`.
         earliest: u16,
@@ -94,6 +127,7 @@ pub enum Problem {
         horizon: u16,
     },
     /// Both weights are zero: nothing to optimise.
+    #[error("w_time and w_energy are both zero")]
     NoObjective,
 }
 
@@ -109,71 +143,3 @@ impl MissionError {
         }
     }
 }
-
-impl fmt::Display for MissionError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.field, self.problem)
-    }
-}
-
-impl fmt::Display for Problem {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            Problem::Empty => f.write_str("must not be empty"),
-            Problem::NotFinite => f.write_str("must be a finite number"),
-            Problem::NotPositive(v) => write!(f, "must be positive, got {v}"),
-            Problem::Negative(v) => write!(f, "must not be negative, got {v}"),
-            Problem::OutOfRange { value, min, max } => {
-                write!(f, "must lie in [{min}, {max}], got {value}")
-            }
-            Problem::EmptyBox(axis) => write!(f, "min must be below max along {axis:?}"),
-            Problem::OutsideWorld => f.write_str("must lie inside the world box"),
-            Problem::OutsideEnvelope => f.write_str(
-                "must lie where the vehicle can be: inside the world less the vehicle radius, \
-                 below the ceiling",
-            ),
-            Problem::InsideObstacle(name) => write!(
-                f,
-                "lies inside `{name}` (inflated by the vehicle radius and safety margin)"
-            ),
-            Problem::CannotHover { max_n, needed_n } => write!(
-                f,
-                "the vehicle cannot hover: largest upward force {max_n} N does not exceed \
-                 m g = {needed_n:.3} N"
-            ),
-            Problem::CannotDescend { min_n, needed_n } => write!(
-                f,
-                "the vehicle cannot descend: smallest upward force {min_n} N is above \
-                 m g = {needed_n:.3} N"
-            ),
-            Problem::DuplicateFace(face) => write!(f, "face `{}` is named twice", face.name()),
-            Problem::ZonesTwice => f.write_str("give either `zones` or `zone_count`, not both"),
-            Problem::ZonesMissing => {
-                f.write_str("give `zones` (a table) or `zone_count` (quantised p_d)")
-            }
-            Problem::NoZoneMeetsQ { q, best } => write!(
-                f,
-                "no zone guarantees Q = {q} from inside the flight envelope (the best \
-                 guarantees p_d = {best:.3})"
-            ),
-            Problem::Capacity { limit, max } => {
-                write!(
-                    f,
-                    "more than {max} needed: the planner's capacity {limit} is {max}"
-                )
-            }
-            Problem::BadWindow {
-                earliest,
-                latest,
-                horizon,
-            } => write!(
-                f,
-                "[{earliest}, {latest}] must satisfy 1 <= tau <= T <= horizon_steps = {horizon}"
-            ),
-            Problem::NoObjective => f.write_str("w_time and w_energy are both zero"),
-        }
-    }
-}
-
-#[cfg(feature = "std")]
-impl std::error::Error for MissionError {}

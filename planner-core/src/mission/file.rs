@@ -5,28 +5,19 @@ use std::path::Path;
 use super::{Mission, MissionError, MissionSpec};
 
 /// Why a mission file could not be loaded.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum LoadError {
     /// The file could not be read.
-    Io(std::io::Error),
+    #[error("cannot read the mission file: {0}")]
+    Io(#[source] std::io::Error),
     /// The file is not a mission: bad TOML, an unknown field or face name, a list longer than
     /// a capacity. The message names the field and the line.
-    Parse(Box<toml::de::Error>),
+    #[error("not a valid mission file: {0}")]
+    Parse(#[source] Box<toml::de::Error>),
     /// The mission is well formed but refused.
-    Invalid(MissionError),
+    #[error("mission refused: {0}")]
+    Invalid(#[source] MissionError),
 }
-
-impl std::fmt::Display for LoadError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            LoadError::Io(e) => write!(f, "cannot read the mission file: {e}"),
-            LoadError::Parse(e) => write!(f, "not a valid mission file: {e}"),
-            LoadError::Invalid(e) => write!(f, "mission refused: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for LoadError {}
 
 impl Mission {
     /// Parses and validates a mission from TOML text.

@@ -3,25 +3,15 @@
 use super::{Mission, MissionError, MissionSpec};
 
 /// Why an uploaded mission was refused.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum UploadError {
     /// The bytes are not a postcard-encoded mission (or it does not fit the buffer).
-    Decode(postcard::Error),
+    #[error("not a mission upload: {0}")]
+    Decode(#[source] postcard::Error),
     /// The mission decoded but is refused.
-    Invalid(MissionError),
+    #[error("mission refused: {0}")]
+    Invalid(#[source] MissionError),
 }
-
-impl core::fmt::Display for UploadError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            UploadError::Decode(e) => write!(f, "not a mission upload: {e}"),
-            UploadError::Invalid(e) => write!(f, "mission refused: {e}"),
-        }
-    }
-}
-
-#[cfg(feature = "std")]
-impl std::error::Error for UploadError {}
 
 // By hand: postcard's error type has no `defmt::Format` for defmt 1.
 #[cfg(feature = "defmt")]
