@@ -30,9 +30,10 @@ use onboard::contract::{
     CONTRACT_VERSION,
 };
 use onboard::link::{open_services, upload_publisher, LinkConfig};
-use planner_core::horizon::{plan_flight, HorizonSettings, PlanSource, Route};
+use planner_core::horizon::{plan_flight, HorizonSettings, PlanSource};
 use planner_core::limits::MAX_MISSION_BYTES;
 use planner_core::mission::Mission;
+use planner_core::route::Route;
 use serde::Serialize;
 
 use crate::disturbance::{Disturbances, SplitMix64};

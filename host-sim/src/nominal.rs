@@ -8,10 +8,11 @@ use std::time::Duration;
 
 use planner_core::bnb::StdClock;
 use planner_core::horizon::{
-    look_direction, plan_route, Horizon, HorizonSettings, PlanError, PlanSource, Route, StepReport,
+    look_direction, Horizon, HorizonSettings, PlanError, PlanSource, StepReport,
 };
 use planner_core::mission::Mission;
 use planner_core::rehearsal::{choose, Choice, AT_REST_MPS};
+use planner_core::route::{plan_route, Route};
 use serde::Serialize;
 
 use crate::judge::{judge, Verdict};

@@ -9,8 +9,8 @@ use onboard::contract::{
     HoldReason, PlannerMode, PlannerStatus, Setpoint, SetpointMode, VehicleState, CONTRACT_VERSION,
 };
 use planner_core::dynamics::{Dynamics, State};
-use planner_core::horizon::plan_route;
 use planner_core::limits::MAX_MISSION_BYTES;
+use planner_core::route::plan_route;
 use support::{mission, settings, FakeFc, Isolated, Onboard};
 
 /// A change to a good state message, and the hold reason it must give.

@@ -8,8 +8,9 @@ use std::time::Duration;
 use nalgebra::Vector3;
 use planner_core::bnb::StdClock;
 use planner_core::dynamics::{Discretisation, Dynamics, State};
-use planner_core::horizon::{plan_route, Horizon, HorizonSettings};
+use planner_core::horizon::{Horizon, HorizonSettings};
 use planner_core::mission::Mission;
+use planner_core::route::plan_route;
 use planner_core::window::{WindowConfig, WindowPlan};
 
 use onboard::flight::{Flight, TrackingBound};

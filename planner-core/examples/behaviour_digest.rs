@@ -11,10 +11,11 @@
 //! cargo run --release -p planner-core --features solver --example behaviour_digest -- missions/*.toml
 //! ```
 
-use planner_core::horizon::{plan_route_priced, HorizonSettings};
+use planner_core::horizon::HorizonSettings;
 use planner_core::mission::Mission;
 use planner_core::rehearsal::choose;
-use planner_core::sequence::Pricing;
+use planner_core::route::plan_route_priced;
+use planner_core::travel::Pricing;
 
 fn main() {
     let paths: Vec<String> = std::env::args().skip(1).collect();

@@ -6,12 +6,13 @@
 //! (G_1..G_3) over the horizon `T`. Here the discrete decisions the rolling horizon cannot see
 //! far enough to make are taken first, and the rest is P2 over short windows:
 //!
-//! 1. [`plan_route`]: per object, among the zones that guarantee its `Q` (S_5) and whose
-//!    regions can be reached, the one whose visit sequence is cheapest (S_6, priced, not
-//!    assumed); then one open path through every chosen region to the goal
-//!    ([`crate::sequence`]), with the travel-time model the cost-to-go uses too.
-//!    [`crate::rehearsal`] can choose between the orders of two travel models and two
-//!    look-aheads by flying each on the nominal model first.
+//! 1. [`crate::route::plan_route`]: per object, among the zones that guarantee its `Q` (S_5)
+//!    and whose regions can be reached, the one whose visit sequence is cheapest (S_6,
+//!    priced, not assumed); then one open path through every chosen region to the goal
+//!    ([`crate::sequence`]), with the travel-time model the cost-to-go uses too
+//!    ([`crate::travel`]). [`crate::rehearsal`] can choose between the orders of two travel
+//!    models and two look-aheads by flying each on the nominal model first; [`plan_flight`]
+//!    takes the choice a mission's flight plan carries.
 //! 2. [`Horizon::step`], every period: mark the targets whose region holds the vehicle as
 //!    visited (a camera trigger toward the face), load the next targets, the solids in reach
 //!    and the measured state into the window ([`crate::window`]), solve it within a time
@@ -30,124 +31,16 @@ use crate::dynamics::{Dynamics, State};
 use crate::geometry::{Cuboid, FaceDir, Point};
 use crate::mission::Mission;
 use crate::progress::{Escalation, ProgressMonitor, ProgressSettings};
-use crate::sequence::{Airspace, Pricing, SequenceError, SequenceProblem, TravelModel};
+use crate::route::{plan_route_priced, Route, RouteError};
+use crate::travel::{Airspace, Pricing, TravelModel};
 use crate::window::{
     Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
 };
-use crate::zones::ZoneIndex;
 
-/// One interior region on the route: what to visit, and which face it searches.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RouteTarget {
-    /// Index of the object of interest in the mission.
-    pub object: usize,
-    /// The face its cell lies on: the camera looks along the face's inward normal.
-    pub face: FaceDir,
-    /// The interior region.
-    pub region: Cuboid,
-}
-
-/// The route of a mission: the zone chosen per object and the visit order of its cubes.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Route {
-    /// The zone chosen for each object, in mission order.
-    pub zones: Vec<ZoneIndex>,
-    /// Every region to visit, in visit order.
-    pub targets: Vec<RouteTarget>,
-    /// Estimated flight time from the start through every target to the goal, seconds.
-    pub estimated_time_s: f64,
-}
-
-/// Why no route could be planned.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RouteError {
-    /// No zone of this object guarantees its `Q` from regions a path can reach.
-    NoUsableZone(usize),
-    /// The sequencing refused the targets.
-    Sequence(SequenceError),
-}
-
-impl core::fmt::Display for RouteError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            RouteError::NoUsableZone(i) => write!(
-                f,
-                "object {i}: no zone guarantees Q from regions outside the inflated solids"
-            ),
-            RouteError::Sequence(e) => write!(f, "sequencing: {e:?}"),
-        }
-    }
-}
-
-impl std::error::Error for RouteError {}
-
-/// Obstacles and objects of `mission`, inflated by the vehicle radius and safety margin.
-pub fn inflated_solids(mission: &Mission) -> Vec<Cuboid> {
-    let clearance = mission.radius_m + mission.safety_margin_m;
-    mission
-        .obstacles
-        .iter()
-        .flat_map(|o| o.shape.parts.iter())
-        .copied()
-        .chain(mission.objects.iter().map(|o| o.cuboid))
-        .map(|c| c.inflated(clearance))
-        .collect()
-}
-
-/// Chooses a zone per object and orders every region of the chosen zones (see the module
-/// docs), priced by the travel model of the mission's dynamics.
-pub fn plan_route(mission: &Mission) -> Result<Route, RouteError> {
-    plan_route_priced(mission, TravelModel::new(&mission.dynamics))
-}
-
-/// [`plan_route`] with the zones and the order priced by `model`.
-pub fn plan_route_priced(mission: &Mission, model: TravelModel) -> Result<Route, RouteError> {
-    let solids = inflated_solids(mission);
-    let airspace = Airspace::new(&solids, mission.envelope);
-    let start = mission.start.position_m;
-    let sequence = |regions: &[Cuboid]| {
-        let problem = SequenceProblem::new(model, airspace, start, regions, mission.goal.region)
-            .map_err(RouteError::Sequence)?;
-        let mut cache = vec![0.0; problem.cache_len()];
-        Ok::<_, RouteError>(problem.solve_with_cache(&mut cache))
-    };
-    let mut zones = Vec::with_capacity(mission.objects.len());
-    let mut targets: Vec<RouteTarget> = Vec::new();
-    for (i, object) in mission.objects.iter().enumerate() {
-        let mut best: Option<(f64, ZoneIndex, Vec<RouteTarget>)> = None;
-        for zone in mission.zones(object).iter().filter(|z| z.meets_q) {
-            let cubes: Option<Vec<RouteTarget>> = zone
-                .cubes
-                .iter()
-                .map(|c| {
-                    let region = c.interior?;
-                    // A region wholly inside an inflated solid cannot be visited.
-                    let blocked = solids.iter().any(|s| s.encloses(&region));
-                    (!blocked).then_some(RouteTarget {
-                        object: i,
-                        face: c.face,
-                        region,
-                    })
-                })
-                .collect();
-            let Some(cubes) = cubes else { continue };
-            let regions: Vec<Cuboid> = cubes.iter().map(|c| c.region).collect();
-            let time = sequence(&regions)?.total_s;
-            if best.as_ref().is_none_or(|(t, _, _)| time < *t) {
-                best = Some((time, zone.index, cubes));
-            }
-        }
-        let (_, zone, cubes) = best.ok_or(RouteError::NoUsableZone(i))?;
-        zones.push(zone);
-        targets.extend(cubes);
-    }
-    let regions: Vec<Cuboid> = targets.iter().map(|t| t.region).collect();
-    let order = sequence(&regions)?;
-    Ok(Route {
-        zones,
-        targets: order.order.iter().map(|id| targets[id.index()]).collect(),
-        estimated_time_s: order.total_s,
-    })
+// merge: re-export until window/reference import from the new path
+/// [`Mission::inflated_solids`].
+pub(crate) fn inflated_solids(mission: &Mission) -> Vec<Cuboid> {
+    mission.inflated_solids()
 }
 
 /// The route and settings `mission` is flown with: as its flight plan says (the route's
@@ -297,44 +190,26 @@ pub struct StepReport {
 }
 
 /// Why the horizon could not be set up.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum HorizonError {
     /// The window structure.
-    Window(WindowError),
+    #[error("window: {0}")]
+    Window(#[source] WindowError),
     /// The solver.
-    Solver(BnbError),
+    #[error("solver: {0}")]
+    Solver(#[source] BnbError),
 }
-
-impl core::fmt::Display for HorizonError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            HorizonError::Window(e) => write!(f, "window: {e}"),
-            HorizonError::Solver(e) => write!(f, "solver: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for HorizonError {}
 
 /// Why a mission cannot be flown: no route, or no rolling horizon for it.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum PlanError {
     /// No route.
-    Route(RouteError),
+    #[error("no route: {0}")]
+    Route(#[source] RouteError),
     /// The rolling horizon could not be built.
-    Horizon(HorizonError),
+    #[error("planner: {0}")]
+    Horizon(#[source] HorizonError),
 }
-
-impl core::fmt::Display for PlanError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        match self {
-            PlanError::Route(e) => write!(f, "no route: {e}"),
-            PlanError::Horizon(e) => write!(f, "planner: {e}"),
-        }
-    }
-}
-
-impl std::error::Error for PlanError {}
 
 /// Distance within which the aim counts a detour corner as reached, metres.
 const CORNER_REACHED_M: f64 = 1.0;
@@ -411,15 +286,9 @@ impl Horizon {
                 .map_err(HorizonError::Solver)?;
         }
         let n_targets = route.targets.len();
-        let solids = inflated_solids(mission);
+        let solids = mission.inflated_solids();
         let model = TravelModel::new(&mission.dynamics);
-        let tail_s = route_tail_s(
-            &route,
-            &mission.goal.region,
-            &model,
-            &solids,
-            mission.envelope,
-        );
+        let tail_s = route.tail_s(&mission.goal.region, &model, &solids, mission.envelope);
         Ok(Self {
             tail_s,
             monitor: ProgressMonitor::new(settings.progress),
@@ -807,28 +676,6 @@ impl Horizon {
         self.plan.visits.iter_mut().for_each(|v| *v = None);
         self.has_plan = false;
     }
-}
-
-/// The time from each target of `route` through the rest of it to `goal`, by `model`
-/// around `solids`, seconds.
-fn route_tail_s(
-    route: &Route,
-    goal: &Cuboid,
-    model: &TravelModel,
-    solids: &[Cuboid],
-    envelope: Cuboid,
-) -> Vec<f64> {
-    let airspace = Airspace::new(solids, envelope);
-    let mut tail = vec![0.0; route.targets.len()];
-    let mut next = goal.center();
-    let mut after = 0.0;
-    for (i, t) in route.targets.iter().enumerate().rev() {
-        let here = t.region.center();
-        after += model.leg_time_s(&here, &next, &airspace);
-        tail[i] = after;
-        next = here;
-    }
-    tail
 }
 
 /// The look direction for a face: along its inward normal.

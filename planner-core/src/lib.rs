@@ -15,18 +15,21 @@
 //! | mission specification (sec 5, 6.1) | [`mission`] |
 //! | reachable sets for presolve and big-M | [`reach`] |
 //! | watching the rolling horizon's progress, escalating, aborting | [`progress`] |
+//! | travel time under the bounds of eq `agent_dynamics`, around obstacles (O_1, O_2) | [`travel`] |
 //! | visit order of the zone cubes (open path, travel-time metric) | [`sequence`] |
+//! | zone choice (S_5, S_6) and the route through the chosen zones' cubes (feature `std`) | `route` |
 //! | fixed capacities | [`limits`] |
 //! | the rows of Program P2 that window and reference share: variables, eq `agent_dynamics`, eqs `PEP`, `IFP` (feature `solver`) | `formulation` |
 //! | one rolling-horizon window of Program P2 (feature `solver`) | `window` |
 //! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
-//! | zone choice (S_5, S_6), route, rolling horizon (feature `solver`) | `horizon` |
+//! | the rolling horizon that flies the route, window by window (feature `solver`) | `horizon` |
 //! | the route order and look-ahead chosen by flying them on the nominal model | `rehearsal` |
 //!
 //! The crate is `#![no_std]` unless the `std` feature is on. The model modules allocate
 //! nothing: every collection is a `heapless` one whose capacity is a constant of [`limits`].
 //! The solver modules (feature `solver`, which needs std for clarabel) allocate their storage
-//! once, when a window is built, and never after.
+//! once, when a window is built, and never after. The route (`route`, feature `std`) needs
+//! no solver, but allocates.
 #![cfg_attr(not(feature = "std"), no_std)]
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -39,7 +42,11 @@ pub mod mission;
 pub mod progress;
 pub mod reach;
 pub mod sequence;
+pub mod travel;
 pub mod zones;
+
+#[cfg(feature = "std")]
+pub mod route;
 
 #[cfg(feature = "solver")]
 pub mod bnb;

@@ -38,10 +38,11 @@ use nalgebra::Vector3;
 
 use crate::bnb::Clock;
 use crate::dynamics::State;
-use crate::horizon::{plan_route_priced, Horizon, HorizonError, HorizonSettings, PlanError, Route};
+use crate::horizon::{Horizon, HorizonError, HorizonSettings, PlanError};
 use crate::mission::{FlightPlanSpec, Mission, FLIGHT_PLAN_VERSION};
 use crate::reference::path_and_input_penalties;
-use crate::sequence::Pricing;
+use crate::route::{plan_route_priced, Route};
+use crate::travel::Pricing;
 
 /// Speed below which a nominal flight that holds the goal has come to rest, and ends,
 /// metres per second.

@@ -6,9 +6,11 @@ use core::time::Duration;
 use nalgebra::Vector3;
 use planner_core::bnb::StdClock;
 use planner_core::dynamics::State;
-use planner_core::horizon::{inflated_solids, plan_route, Horizon, HorizonSettings, PlanSource};
+use planner_core::horizon::{Horizon, HorizonSettings, PlanSource};
 use planner_core::mission::Mission;
-use planner_core::sequence::{Airspace, SequenceProblem, TravelModel};
+use planner_core::route::plan_route;
+use planner_core::sequence::SequenceProblem;
+use planner_core::travel::{Airspace, TravelModel};
 use planner_core::zones::ZoneIndex;
 
 fn mission(name: &str) -> Mission {
@@ -26,7 +28,7 @@ fn zone_time(m: &Mission, z: usize) -> Option<f64> {
         return None;
     }
     let regions: Vec<_> = zone.cubes.iter().map(|c| c.interior.unwrap()).collect();
-    let solids = inflated_solids(m);
+    let solids = m.inflated_solids();
     let problem = SequenceProblem::new(
         TravelModel::new(&m.dynamics),
         Airspace::new(&solids, m.envelope),

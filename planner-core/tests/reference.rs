@@ -5,7 +5,6 @@
 
 use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, Limits, Status};
-use planner_core::horizon::inflated_solids;
 use planner_core::mission::Mission;
 use planner_core::reference::{
     min_mission_time, HorizonStatus, MinTimeSettings, P2Config, ZoneScope, P2,
@@ -124,7 +123,7 @@ fn tiny_p2_solution_visits_every_cube_obeys_the_dynamics_and_its_objective() {
         assert!(v.amax() <= 15.0 + 1e-6);
     }
     // Outside every inflated solid at the steps (eqs O_1, O_2), in the goal at T'.
-    for solid in inflated_solids(&m) {
+    for solid in m.inflated_solids() {
         for x in &s.states[1..] {
             assert!(!solid.inflated(-1e-6).contains(&x.position_m));
         }
@@ -214,7 +213,7 @@ fn face_front_p2_sizes_and_lp_text() {
         .iter()
         .map(|z| z.cubes.iter().filter(|c| c.interior.is_some()).count())
         .sum();
-    let solids = inflated_solids(&m).len();
+    let solids = m.inflated_solids().len();
     let size = p2.size();
     assert_eq!(
         size.binaries,

@@ -4,10 +4,11 @@
 use core::time::Duration;
 
 use planner_core::bnb::StdClock;
-use planner_core::horizon::{plan_route_priced, Horizon, HorizonSettings};
+use planner_core::horizon::{Horizon, HorizonSettings};
 use planner_core::mission::Mission;
 use planner_core::rehearsal::{choose, rehearse, Rehearsal, Rehearsed, TIME_PRICE_ROUNDS};
-use planner_core::sequence::Pricing;
+use planner_core::route::plan_route_priced;
+use planner_core::travel::Pricing;
 
 fn mission(name: &str) -> Mission {
     Mission::load(format!(

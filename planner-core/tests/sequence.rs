@@ -5,9 +5,9 @@ use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::mission::Mission;
 use planner_core::sequence::{
-    Airspace, Effort, SequenceError, SequenceProblem, Stop, TargetId, TravelModel,
-    BLOCKED_LEG_PENALTY_S, DEFAULT_KICKS, MAX_TARGETS,
+    Effort, SequenceError, SequenceProblem, Stop, TargetId, DEFAULT_KICKS, MAX_TARGETS,
 };
+use planner_core::travel::{Airspace, TravelModel, BLOCKED_LEG_PENALTY_S};
 use planner_core::zones::ZoneIndex;
 
 fn model() -> TravelModel {

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use planner_core::bnb::{BnbSettings, BranchAndBound, Limits, Outcome, Status, StdClock};
 use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
-use planner_core::sequence::TravelModel;
+use planner_core::travel::TravelModel;
 use planner_core::window::{
     Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
 };

@@ -341,6 +341,20 @@ impl Mission {
         let spec = self.zone_specs.get(usize::from(index.0))?;
         self.zone_builder(object).zone(index, spec).ok()
     }
+
+    /// Obstacles and objects, inflated by the vehicle radius and safety margin: what the
+    /// vehicle's centre must stay out of (O_1, O_2).
+    #[cfg(feature = "std")]
+    pub fn inflated_solids(&self) -> std::vec::Vec<Cuboid> {
+        let clearance = self.radius_m + self.safety_margin_m;
+        self.obstacles
+            .iter()
+            .flat_map(|o| o.shape.parts.iter())
+            .copied()
+            .chain(self.objects.iter().map(|o| o.cuboid))
+            .map(|c| c.inflated(clearance))
+            .collect()
+    }
 }
 
 fn validate_flight_plan(plan: &FlightPlanSpec) -> Result<(), MissionError> {

@@ -10,7 +10,7 @@ use crate::geometry::FaceDir;
 use crate::limits::{
     MAX_FACES, MAX_NAME_BYTES, MAX_OBJECTS, MAX_OBSTACLES, MAX_OBSTACLE_PARTS, MAX_ZONES,
 };
-use crate::sequence::Pricing;
+use crate::travel::Pricing;
 use crate::zones::ZoneSpec;
 
 /// A name in a mission file.

@@ -1,0 +1,132 @@
+//! The route of a mission: the zone chosen per object and one visit order through every
+//! region of the chosen zones, priced in travel time.
+//!
+//! The paper takes these decisions inside Program P2: the zone selection of eqs S_5, S_6
+//! and, through the binaries of S_1..S_4, the order the cubes are visited in. Here they are
+//! taken first, before the rolling horizon ([`crate::horizon`]) flies the route: per object,
+//! among the zones that guarantee its `Q` (S_5) and whose regions can be reached, the one
+//! whose visit sequence is cheapest (S_6, priced, not assumed); then one open path through
+//! every chosen region to the goal ([`crate::sequence`]), with the travel-time model
+//! ([`crate::travel`]) the cost-to-go uses too. [`crate::rehearsal`] can choose between the
+//! orders of two travel models by flying each on the nominal model first.
+//!
+//! Needs no solver; it allocates (feature `std`).
+
+use crate::geometry::{Cuboid, FaceDir};
+use crate::mission::Mission;
+use crate::sequence::{SequenceError, SequenceProblem};
+use crate::travel::{Airspace, TravelModel};
+use crate::zones::ZoneIndex;
+
+/// One interior region on the route: what to visit, and which face it searches.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouteTarget {
+    /// Index of the object of interest in the mission.
+    pub object: usize,
+    /// The face its cell lies on: the camera looks along the face's inward normal.
+    pub face: FaceDir,
+    /// The interior region.
+    pub region: Cuboid,
+}
+
+/// The route of a mission: the zone chosen per object and the visit order of its cubes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Route {
+    /// The zone chosen for each object, in mission order.
+    pub zones: Vec<ZoneIndex>,
+    /// Every region to visit, in visit order.
+    pub targets: Vec<RouteTarget>,
+    /// Estimated flight time from the start through every target to the goal, seconds.
+    pub estimated_time_s: f64,
+}
+
+/// Why no route could be planned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RouteError {
+    /// No zone of this object guarantees its `Q` from regions a path can reach.
+    #[error("object {0}: no zone guarantees Q from regions outside the inflated solids")]
+    NoUsableZone(usize),
+    /// The sequencing refused the targets.
+    #[error("sequencing: {0:?}")]
+    Sequence(#[source] SequenceError),
+}
+
+/// Chooses a zone per object and orders every region of the chosen zones (see the module
+/// docs), priced by the travel model of the mission's dynamics.
+pub fn plan_route(mission: &Mission) -> Result<Route, RouteError> {
+    plan_route_priced(mission, TravelModel::new(&mission.dynamics))
+}
+
+/// [`plan_route`] with the zones and the order priced by `model`.
+pub fn plan_route_priced(mission: &Mission, model: TravelModel) -> Result<Route, RouteError> {
+    let solids = mission.inflated_solids();
+    let airspace = Airspace::new(&solids, mission.envelope);
+    let start = mission.start.position_m;
+    let sequence = |regions: &[Cuboid]| {
+        let problem = SequenceProblem::new(model, airspace, start, regions, mission.goal.region)
+            .map_err(RouteError::Sequence)?;
+        let mut cache = vec![0.0; problem.cache_len()];
+        Ok::<_, RouteError>(problem.solve_with_cache(&mut cache))
+    };
+    let mut zones = Vec::with_capacity(mission.objects.len());
+    let mut targets: Vec<RouteTarget> = Vec::new();
+    for (i, object) in mission.objects.iter().enumerate() {
+        let mut best: Option<(f64, ZoneIndex, Vec<RouteTarget>)> = None;
+        for zone in mission.zones(object).iter().filter(|z| z.meets_q) {
+            let cubes: Option<Vec<RouteTarget>> = zone
+                .cubes
+                .iter()
+                .map(|c| {
+                    let region = c.interior?;
+                    // A region wholly inside an inflated solid cannot be visited.
+                    let blocked = solids.iter().any(|s| s.encloses(&region));
+                    (!blocked).then_some(RouteTarget {
+                        object: i,
+                        face: c.face,
+                        region,
+                    })
+                })
+                .collect();
+            let Some(cubes) = cubes else { continue };
+            let regions: Vec<Cuboid> = cubes.iter().map(|c| c.region).collect();
+            let time = sequence(&regions)?.total_s;
+            if best.as_ref().is_none_or(|(t, _, _)| time < *t) {
+                best = Some((time, zone.index, cubes));
+            }
+        }
+        let (_, zone, cubes) = best.ok_or(RouteError::NoUsableZone(i))?;
+        zones.push(zone);
+        targets.extend(cubes);
+    }
+    let regions: Vec<Cuboid> = targets.iter().map(|t| t.region).collect();
+    let order = sequence(&regions)?;
+    Ok(Route {
+        zones,
+        targets: order.order.iter().map(|id| targets[id.index()]).collect(),
+        estimated_time_s: order.total_s,
+    })
+}
+
+impl Route {
+    /// The time from each target through the rest of the route to `goal`, by `model` around
+    /// `solids` in `envelope`, seconds: entry `i` from target `i`.
+    pub fn tail_s(
+        &self,
+        goal: &Cuboid,
+        model: &TravelModel,
+        solids: &[Cuboid],
+        envelope: Cuboid,
+    ) -> Vec<f64> {
+        let airspace = Airspace::new(solids, envelope);
+        let mut tail = vec![0.0; self.targets.len()];
+        let mut next = goal.center();
+        let mut after = 0.0;
+        for (i, t) in self.targets.iter().enumerate().rev() {
+            let here = t.region.center();
+            after += model.leg_time_s(&here, &next, &airspace);
+            tail[i] = after;
+            next = here;
+        }
+        tail
+    }
+}
