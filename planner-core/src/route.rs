@@ -3,12 +3,13 @@
 //!
 //! The paper takes these decisions inside Program P2: the zone selection of eqs S_5, S_6
 //! and, through the binaries of S_1..S_4, the order the cubes are visited in. Here they are
-//! taken first, before the rolling horizon ([`crate::horizon`]) flies the route: per object,
-//! among the zones that guarantee its `Q` (S_5) and whose regions can be reached, the one
-//! whose visit sequence is cheapest (S_6, priced, not assumed); then one open path through
-//! every chosen region to the goal ([`crate::sequence`]), with the travel-time model
-//! ([`crate::travel`]) the cost-to-go uses too. [`crate::rehearsal`] can choose between the
-//! orders of two travel models by flying each on the nominal model first.
+//! taken first, before the rolling horizon (`horizon`, feature `solver`) flies the route:
+//! per object, among the zones that guarantee its `Q` (S_5) and whose regions can be
+//! reached, the one whose visit sequence is cheapest (S_6, priced, not assumed); then one
+//! open path through every chosen region to the goal ([`crate::sequence`]), with the
+//! travel-time model ([`crate::travel`]) the cost-to-go uses too. `rehearsal` (feature
+//! `solver`) can choose between the orders of two travel models by flying each on the
+//! nominal model first.
 //!
 //! Needs no solver; it allocates (feature `std`).
 
@@ -128,5 +129,21 @@ impl Route {
             next = here;
         }
         tail
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use core::error::Error;
+
+    use super::*;
+
+    #[test]
+    fn a_sequencing_refusal_is_the_source() {
+        let e = RouteError::Sequence(SequenceError::NotFinite);
+        assert_eq!(e.to_string(), "sequencing: NotFinite");
+        let source = e.source().expect("a source");
+        assert_eq!(source.to_string(), "a coordinate is NaN or infinite");
+        assert!(RouteError::NoUsableZone(2).source().is_none());
     }
 }

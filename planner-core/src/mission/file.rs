@@ -38,3 +38,19 @@ impl Mission {
         Self::from_toml_str(&text)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::error::Error;
+
+    use super::*;
+
+    #[test]
+    fn the_cause_is_the_source() {
+        let e = Mission::load("/nonexistent/mission.toml").unwrap_err();
+        assert!(matches!(e, LoadError::Io(_)));
+        assert!(e.source().is_some_and(|s| s.is::<std::io::Error>()));
+        let e = Mission::from_toml_str("name = ").unwrap_err();
+        assert!(matches!(e, LoadError::Parse(_)) && e.source().is_some());
+    }
+}
