@@ -8,11 +8,10 @@
 use std::time::Duration;
 
 use planner_core::bnb::StdClock;
-use planner_core::horizon::{
-    look_direction, plan_route, Horizon, HorizonSettings, PlanError, Route, StepReport,
-};
+use planner_core::horizon::{look_direction, Horizon, HorizonSettings, PlanError, StepReport};
 use planner_core::mission::Mission;
 use planner_core::rehearsal::{choose, Choice, AT_REST_MPS};
+use planner_core::route::{plan_route, Route};
 
 use crate::report::{PeriodFigures, Planning, RehearsalFigures, Report};
 use crate::trajectory::{CameraShot, Sample, Trajectory};

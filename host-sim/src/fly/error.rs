@@ -10,8 +10,9 @@ use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::{LoanError, SendError};
 use onboard::link::LinkError;
-use planner_core::horizon::{PlanError, RouteError};
+use planner_core::horizon::PlanError;
 use planner_core::mission::{MissionError, UploadError};
+use planner_core::route::RouteError;
 
 use crate::report::WriteError;
 

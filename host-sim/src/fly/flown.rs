@@ -2,8 +2,9 @@
 //! onboard's statuses.
 
 use onboard::contract::{PlanSourceCode, PlannerStatus};
-use planner_core::horizon::{PlanSource, Route};
+use planner_core::horizon::PlanSource;
 use planner_core::mission::Mission;
+use planner_core::route::Route;
 
 use crate::report::{LinkFigures, PeriodFigures, Planning, Report};
 use crate::trajectory::Trajectory;

@@ -36,9 +36,10 @@ mod session;
 use std::path::Path;
 use std::time::Instant;
 
-use planner_core::horizon::{plan_flight, HorizonSettings, Route};
+use planner_core::horizon::{plan_flight, HorizonSettings};
 use planner_core::mission::Mission;
 use planner_core::rehearsal::choose;
+use planner_core::route::Route;
 
 use crate::report::RehearsalFigures;
 

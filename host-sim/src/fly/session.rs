@@ -11,8 +11,8 @@ use nalgebra::Vector3;
 use onboard::contract::{
     HoldReason, PlannerMode, PlannerStatus, Setpoint, VehicleState, CONTRACT_VERSION,
 };
-use planner_core::horizon::Route;
 use planner_core::mission::Mission;
+use planner_core::route::Route;
 
 use super::child::Onboard;
 use super::error::FlyError;

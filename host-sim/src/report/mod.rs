@@ -13,8 +13,8 @@ pub mod rehearsal;
 use std::io;
 use std::path::Path;
 
-use planner_core::horizon::Route;
 use planner_core::mission::Mission;
+use planner_core::route::Route;
 use serde::Serialize;
 
 use crate::judge::{judge, Verdict};
