@@ -85,11 +85,14 @@ use nalgebra::Vector3;
 use crate::bnb::{BnbError, BnbSettings, BranchAndBound, Clock, Limits, Outcome, Status};
 use crate::bnb::{StdClock, Structure};
 use crate::dynamics::{Dynamics, State};
-use crate::formulation::{add_input_fluctuation, add_path_error, DynamicsRows, StateVars};
+use crate::formulation::faces::{self, FaceRow};
+use crate::formulation::{
+    add_input_fluctuation, add_path_error, path_and_input_penalties, DynamicsRows, StateVars,
+};
 use crate::geometry::{Cuboid, FaceDir, Point};
 use crate::horizon::inflated_solids;
 use crate::lp::Lp;
-use crate::miqp::{Miqp, MiqpBuilder, MiqpError, RowId, VarId, VarSpec};
+use crate::miqp::{Miqp, MiqpBuilder, MiqpError, VarId, VarSpec};
 use crate::mission::Mission;
 use crate::reach::{confine_to_visit, reachable_boxes, step_bounds, sweep};
 use crate::zones::ZoneIndex;
@@ -199,7 +202,7 @@ struct CubeVars {
     /// `z_{tlci}`, index `t - 1`, faces in [`FaceDir::ALL`] order.
     faces: Vec<[VarId; 6]>,
     /// The S_1 rows, as the face binaries.
-    rows: Vec<[RowId; 6]>,
+    rows: Vec<[FaceRow; 6]>,
 }
 
 /// One zone of one object in P2.
@@ -219,7 +222,7 @@ struct ZoneVars {
 struct SolidVars {
     solid: Cuboid,
     eps: Vec<[VarId; 6]>,
-    rows: Vec<[RowId; 6]>,
+    rows: Vec<[FaceRow; 6]>,
 }
 
 /// A region (a cube's or the goal's) as the presolve and rounding see it.
@@ -228,7 +231,7 @@ struct RegionRef<'a> {
     region: &'a Cuboid,
     visit: &'a [VarId],
     faces: &'a [[VarId; 6]],
-    rows: &'a [[RowId; 6]],
+    rows: &'a [[FaceRow; 6]],
 }
 
 impl CubeVars {
@@ -264,7 +267,7 @@ pub struct P2 {
     /// `ytilde_t`, `y_{tl}` and the G_1 rows, index `t - 1`.
     goal_visit: Vec<VarId>,
     goal_faces: Vec<[VarId; 6]>,
-    goal_rows: Vec<[RowId; 6]>,
+    goal_rows: Vec<[FaceRow; 6]>,
     /// The boxes reachable from `x_0`, `B_0..B_T`.
     forward: Vec<Cuboid>,
     miqp: Miqp,
@@ -306,27 +309,6 @@ impl P2 {
         let StateVars { p, v, u } = vars;
         let offset = w1 * n as f64 * goal_point.norm_squared();
 
-        // A visit of `region` at one step: its face binaries (named `{faces}_{face}`) and its
-        // visit binary; S_1 (and G_1): alpha' p_t + (M - b) z <= M, M the largest alpha' p
-        // over the world; S_2 (and G_2): L ztilde - sum_l z <= 0.
-        let visit_at =
-            |b: &mut MiqpBuilder, region: &Cuboid, pt: &[VarId; 3], faces: &str, visit: String| {
-                let z = FaceDir::ALL
-                    .map(|f| b.add_var(VarSpec::binary().named(format!("{faces}_{}", f.name()))));
-                let zt = b.add_var(VarSpec::binary().named(visit));
-                let hs = region.half_spaces();
-                let rows: [RowId; 6] = core::array::from_fn(|l| {
-                    let f = FaceDir::ALL[l];
-                    let h = &hs[l];
-                    let m = h.max_over(&world).max(h.offset);
-                    b.add_le(&[(pt[f.axis().index()], f.sign()), (z[l], m - h.offset)], m)
-                });
-                let mut all_faces = vec![(zt, 6.0)];
-                all_faces.extend(z.iter().map(|&x| (x, -1.0)));
-                b.add_le(&all_faces, 0.0);
-                (zt, z, rows)
-            };
-
         // The 3D search task, eqs S_1..S_6.
         let mut zones = Vec::new();
         let mut q = Vec::new();
@@ -354,9 +336,10 @@ impl P2 {
                     let mut faces = Vec::with_capacity(n);
                     let mut rows = Vec::with_capacity(n);
                     for t in 1..=n {
-                        let (zc, zf, inside) = visit_at(
+                        let (zc, zf, inside) = faces::add_visit(
                             &mut b,
                             &region,
+                            &world,
                             &p[t],
                             &format!("zf{o}_{i}_{c}_{t}"),
                             format!("zc{o}_{i}_{c}_{t}"),
@@ -412,19 +395,13 @@ impl P2 {
             let mut eps = Vec::with_capacity(n);
             let mut rows = Vec::with_capacity(n);
             for t in 1..=n {
-                let e = FaceDir::ALL
-                    .map(|f| b.add_var(VarSpec::binary().named(format!("e{s}_{t}_{}", f.name()))));
-                let r: [RowId; 6] = core::array::from_fn(|l| {
-                    let f = FaceDir::ALL[l];
+                let e = faces::face_binaries(&mut b, &format!("e{s}_{t}"));
+                let r: [FaceRow; 6] = core::array::from_fn(|l| {
                     let h = &hs[l];
-                    let m = (h.offset - h.min_over(&world)).max(0.0);
-                    b.add_le(
-                        &[(p[t][f.axis().index()], -f.sign()), (e[l], -m)],
-                        -h.offset,
-                    )
+                    let m = faces::outside_m(h, &world);
+                    faces::outside_row(&mut b, FaceDir::ALL[l], &p[t], e[l], -m, -h.offset)
                 });
-                let o2: Vec<(VarId, f64)> = e.iter().map(|&x| (x, 1.0)).collect();
-                b.add_le(&o2, 5.0);
+                faces::add_any_face(&mut b, &e);
                 eps.push(e);
                 rows.push(r);
             }
@@ -437,8 +414,14 @@ impl P2 {
         let mut goal_faces = Vec::with_capacity(n);
         let mut goal_rows = Vec::with_capacity(n);
         for t in 1..=n {
-            let (yt, y, inside) =
-                visit_at(&mut b, &goal, &p[t], &format!("yf_{t}"), format!("yg_{t}"));
+            let (yt, y, inside) = faces::add_visit(
+                &mut b,
+                &goal,
+                &world,
+                &p[t],
+                &format!("yf_{t}"),
+                format!("yg_{t}"),
+            );
             goal_rows.push(inside);
             goal_visit.push(yt);
             goal_faces.push(y);
@@ -745,8 +728,7 @@ impl P2 {
                 let mut clear = None;
                 for l in 0..6 {
                     let h = &hs[l];
-                    let big_m = (h.offset - h.min_over(bx)).max(0.0);
-                    m.set_coefficient(s.rows[t - 1][l], e[l], -big_m)?;
+                    s.rows[t - 1][l].set_m(m, -faces::outside_m(h, bx))?;
                     if h.max_over(bx) < h.offset - 1e-9 && !force(m, e[l], true)? {
                         return Ok(false);
                     }
@@ -911,8 +893,7 @@ fn settle_region(
         for l in 0..6 {
             let h = &hs[l];
             let big_m = h.max_over(bx).max(h.offset);
-            m.set_coefficient(rows[l], faces[l], big_m - h.offset)?;
-            m.set_rhs(rows[l], big_m)?;
+            rows[l].set(m, big_m - h.offset, big_m)?;
             if h.min_over(bx) > h.offset + 1e-9 && !force(m, faces[l], false)? {
                 return Ok(false);
             }
@@ -1067,25 +1048,6 @@ impl Structure for Search<'_> {
         }
         ok
     }
-}
-
-/// PEP (eq `PEP`, `t = 1..T`) and IFP (eq `IFP`, `t = 1..T-1`) of a plan, recomputed from its
-/// states `x_0..x_T` and inputs `u_0..u_{T-1}`.
-pub fn path_and_input_penalties(
-    states: &[State],
-    inputs_n: &[Vector3<f64>],
-    goal: &Point,
-) -> (f64, f64) {
-    let pep = states
-        .iter()
-        .skip(1)
-        .map(|s| (s.position_m - goal).norm_squared())
-        .sum();
-    let ifp = inputs_n
-        .windows(2)
-        .map(|w| (w[1] - w[0]).norm_squared())
-        .sum();
-    (pep, ifp)
 }
 
 /// A visit of an interior cube in a P2 solution.

@@ -38,9 +38,9 @@ use nalgebra::Vector3;
 
 use crate::bnb::Clock;
 use crate::dynamics::State;
+use crate::formulation::path_and_input_penalties;
 use crate::horizon::{plan_route_priced, Horizon, HorizonError, HorizonSettings, PlanError, Route};
 use crate::mission::{FlightPlanSpec, Mission, FLIGHT_PLAN_VERSION};
-use crate::reference::path_and_input_penalties;
 use crate::sequence::Pricing;
 
 /// Speed below which a nominal flight that holds the goal has come to rest, and ends,

@@ -71,6 +71,7 @@ use nalgebra::Vector3;
 
 use crate::bnb::Structure;
 use crate::dynamics::{Dynamics, State};
+use crate::formulation::faces::{self, FaceRow};
 use crate::formulation::{add_input_fluctuation, add_path_error, DynamicsRows, StateVars};
 use crate::geometry::{Cuboid, FaceDir, HalfSpace, Point};
 use crate::miqp::{Miqp, MiqpBuilder, MiqpError, RowId, VarId, VarSpec};
@@ -256,20 +257,13 @@ impl WindowPlan {
     }
 }
 
-/// A big-M row `sign * alpha' p + M x <= rhs`, whose `M` is set per window.
-#[derive(Debug, Clone, Copy)]
-struct BigMRow {
-    row: RowId,
-    binary: VarId,
-}
-
 /// The rows of one obstacle slot at one step.
 #[derive(Debug, Clone, Copy)]
 struct ObstacleStep {
     faces: [VarId; 6],
     /// `alpha_l' p >= b_l - M (1 - a_l)` at the step's start (`p_{t-1}`) and end (`p_t`).
-    at_start: [BigMRow; 6],
-    at_end: [BigMRow; 6],
+    at_start: [FaceRow; 6],
+    at_end: [FaceRow; 6],
     /// `-sum_l a_l <= -1` (or `<= 0` for a slot switched off).
     at_least_one: RowId,
 }
@@ -280,7 +274,7 @@ struct TargetSlot {
     /// `z_{t,k}` for `t = 1..N`.
     visits: Vec<VarId>,
     /// Per step, `alpha_l' p_t <= b_l + M (1 - z)`.
-    inside: Vec<[BigMRow; 6]>,
+    inside: Vec<[FaceRow; 6]>,
     /// `-sum_t z <= -r` (r = 1 when required).
     at_least: RowId,
     /// `sum_t z <= 1` (`<= N` when held: then every step from the entry is on).
@@ -438,37 +432,21 @@ impl Window {
         add_input_fluctuation(&mut b, &vars, weights.input_fluctuation, true);
         let StateVars { p, v, u } = vars;
 
-        let big_m_row =
-            |b: &mut MiqpBuilder, sign: f64, axis: usize, pv: &[VarId; 3], bin: VarId| {
-                let row = b.add_le(&[(pv[axis], sign), (bin, 0.0)], 0.0);
-                BigMRow { row, binary: bin }
-            };
         let mut obstacles = Vec::with_capacity(config.obstacles);
         for s in 0..config.obstacles {
             let mut steps = Vec::with_capacity(n);
             for t in 1..=n {
-                let faces = FaceDir::ALL
-                    .map(|f| b.add_var(VarSpec::binary().named(format!("a{s}_{t}_{}", f.name()))));
+                let faces = faces::face_binaries(&mut b, &format!("a{s}_{t}"));
                 // Outside across face l: -(alpha_l' p) + M a <= M - b. p_0 is data: its rows
                 // hold the binary alone, with alpha_l' p_0 folded into the right-hand side.
-                let at_start = core::array::from_fn(|l| {
-                    let f = FaceDir::ALL[l];
-                    if t == 1 {
-                        let row = b.add_le(&[(faces[l], 0.0)], 0.0);
-                        BigMRow {
-                            row,
-                            binary: faces[l],
-                        }
-                    } else {
-                        big_m_row(&mut b, -f.sign(), f.axis().index(), &p[t - 1], faces[l])
-                    }
+                let at_start = core::array::from_fn(|l| match t {
+                    1 => faces::outside_row_of_data(&mut b, faces[l]),
+                    _ => faces::outside_row(&mut b, FaceDir::ALL[l], &p[t - 1], faces[l], 0.0, 0.0),
                 });
                 let at_end = core::array::from_fn(|l| {
-                    let f = FaceDir::ALL[l];
-                    big_m_row(&mut b, -f.sign(), f.axis().index(), &p[t], faces[l])
+                    faces::outside_row(&mut b, FaceDir::ALL[l], &p[t], faces[l], 0.0, 0.0)
                 });
-                let terms = faces.map(|a| (a, 1.0));
-                let at_least_one = b.add_eq(&terms, 1.0);
+                let at_least_one = faces::add_one_face(&mut b, &faces);
                 steps.push(ObstacleStep {
                     faces,
                     at_start,
@@ -487,8 +465,7 @@ impl Window {
             let inside = (1..=n)
                 .map(|t| {
                     core::array::from_fn(|l| {
-                        let f = FaceDir::ALL[l];
-                        big_m_row(&mut b, f.sign(), f.axis().index(), &p[t], visits[t - 1])
+                        faces::inside_row(&mut b, FaceDir::ALL[l], &p[t], visits[t - 1], 0.0, 0.0)
                     })
                 })
                 .collect();
@@ -689,7 +666,7 @@ impl Window {
                     ] {
                         let h = face_half_space(&lay.envelope, l);
                         // Non-negative too, for the step-1 row that holds no position.
-                        set_big_m(miqp, row, 0.0, neg(&h).max_over(&b).max(0.0) + 1.0)?;
+                        row.set(miqp, 0.0, neg(&h).max_over(&b).max(0.0) + 1.0)?;
                     }
                     miqp.fix_binary(step.faces[l], false)?;
                 }
@@ -732,7 +709,7 @@ impl Window {
                 if target.is_none() {
                     for (l, row) in slot.inside[t].iter().enumerate() {
                         let h = face_half_space(&lay.envelope, l);
-                        set_big_m(miqp, *row, 0.0, h.max_over(&loaded.forward[t + 1]) + 1.0)?;
+                        row.set(miqp, 0.0, h.max_over(&loaded.forward[t + 1]) + 1.0)?;
                     }
                     miqp.fix_binary(z, false)?;
                 }
@@ -1144,13 +1121,13 @@ impl Layout {
                     }
                     if t == 1 {
                         // p_0 is data: the row is 0 a <= 0 (the face is usable or fixed off).
-                        set_big_m(miqp, step.at_start[l], 0.0, 0.0)?;
+                        step.at_start[l].set(miqp, 0.0, 0.0)?;
                     } else {
-                        let m = (h.offset - h.min_over(&boxes[t - 1])).max(0.0);
-                        set_big_m(miqp, step.at_start[l], m, m - h.offset)?;
+                        let m = faces::outside_m(h, &boxes[t - 1]);
+                        step.at_start[l].set(miqp, m, m - h.offset)?;
                     }
-                    let m = (h.offset - h.min_over(end)).max(0.0);
-                    set_big_m(miqp, step.at_end[l], m, m - h.offset)?;
+                    let m = faces::outside_m(h, end);
+                    step.at_end[l].set(miqp, m, m - h.offset)?;
                 }
                 let on = step.faces.iter().position(|&a| bounds(miqp, a).0 > 0.5);
                 match (on, free_face) {
@@ -1186,7 +1163,7 @@ impl Layout {
                 for (row, h) in slot.inside[i].iter().zip(&hs) {
                     // Inside across face l: alpha' p + M z <= b + M.
                     let m = (h.max_over(&boxes[t]) - h.offset).max(0.0);
-                    set_big_m(miqp, *row, m, h.offset + m)?;
+                    row.set(miqp, m, h.offset + m)?;
                 }
                 // Held: z_t = 1 once entered, at any step from the earliest entry on.
                 let held = target(k).mode.is_held();
@@ -1233,13 +1210,6 @@ fn beyond(b: &mut Cuboid, h: &HalfSpace) -> bool {
         }
     }
     (0..3).all(|i| b.min[i] <= b.max[i] + 1e-9)
-}
-
-/// Sets a big-M row to `sign alpha' p + m x <= rhs`.
-fn set_big_m(miqp: &mut Miqp, row: BigMRow, m: f64, rhs: f64) -> Result<(), WindowError> {
-    miqp.set_coefficient(row.row, row.binary, m)?;
-    miqp.set_rhs(row.row, rhs)?;
-    Ok(())
 }
 
 impl Structure for Window {

@@ -1,11 +1,20 @@
 //! The rows of Program P2 that a rolling-horizon window and the whole-horizon reference
-//! share, written once: the state and input variables, the dynamics of eq `agent_dynamics`,
-//! and the quadratic parts of the objective `w1 PEP + w2 IFP` (eqs `PEP`, `IFP`,
-//! `SAR_objective`).
+//! share, written once:
+//!
+//! - here, the state and input variables and the dynamics of eq `agent_dynamics`;
+//! - [`faces`], the big-M rows over the faces of a cuboid: inside a region (eqs S_1, S_2 and
+//!   G_1, G_2) and outside an obstacle (eqs O_1, O_2);
+//! - [`objective`], the objective `w1 PEP + w2 IFP` (eqs `PEP`, `IFP`, `SAR_objective`): its
+//!   quadratic rows, and its value recomputed from a plan.
 //!
 //! [`crate::window`] and [`crate::reference`] each add what is theirs (the window's targets,
 //! time to go and data that change every period; the reference's zone choice and goal window)
 //! on top of these.
+
+pub mod faces;
+pub mod objective;
+
+pub use objective::{add_input_fluctuation, add_path_error, path_and_input_penalties};
 
 use nalgebra::Vector3;
 
@@ -154,34 +163,4 @@ fn first_rhs(d: &Dynamics, x0: &State) -> (Vector3<f64>, Vector3<f64>) {
         x0.position_m + x0.velocity_mps * row.velocity_s - ug * row.force_s2_per_kg,
         x0.velocity_mps * (1.0 - d.drag) - ug * gain,
     )
-}
-
-/// The quadratic part of the path error of eq `PEP`, `w1 sum_{t=1}^{n} |p_t|^2` (the linear
-/// part toward the aim point, `-2 w1 c' p_t`, and the constant `w1 n |c|^2` are the caller's:
-/// data in a window, fixed in the reference).
-pub fn add_path_error(b: &mut MiqpBuilder, vars: &StateVars, w1: f64) {
-    for pt in &vars.p[1..] {
-        for &x in pt {
-            b.add_quadratic_cost(x, x, w1);
-        }
-    }
-}
-
-/// The input fluctuation of eq `IFP`, `w2 sum_t |u_t - u_{t-1}|^2` over `t = 1..n-1`, and
-/// with `from_previous` over `t = 0` too (the quadratic `w2 |u_0|^2` of `|u_0 - u_{-1}|^2`; its
-/// linear part `-2 w2 u_{-1}' u_0` is the caller's data).
-pub fn add_input_fluctuation(b: &mut MiqpBuilder, vars: &StateVars, w2: f64, from_previous: bool) {
-    let u = &vars.u;
-    if from_previous {
-        for &x in &u[0] {
-            b.add_quadratic_cost(x, x, w2);
-        }
-    }
-    for pair in u.windows(2) {
-        for (&c, &a) in pair[0].iter().zip(&pair[1]) {
-            b.add_quadratic_cost(a, a, w2);
-            b.add_quadratic_cost(c, c, w2);
-            b.add_quadratic_cost(a, c, -2.0 * w2);
-        }
-    }
 }
