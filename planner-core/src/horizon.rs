@@ -32,7 +32,8 @@ use crate::mission::Mission;
 use crate::progress::{Escalation, ProgressMonitor, ProgressSettings};
 use crate::sequence::{Airspace, Pricing, SequenceError, SequenceProblem, TravelModel};
 use crate::window::{
-    Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
+    Target, TargetMode, Window, WindowBuildError, WindowConfig, WindowInputs, WindowPlan,
+    WindowUpdateError, WindowWeights,
 };
 use crate::zones::ZoneIndex;
 
@@ -299,8 +300,10 @@ pub struct StepReport {
 /// Why the horizon could not be set up.
 #[derive(Debug)]
 pub enum HorizonError {
+    /// The window structure could not be built.
+    WindowBuild(WindowBuildError),
     /// The window structure.
-    Window(WindowError),
+    Window(WindowUpdateError),
     /// The solver.
     Solver(BnbError),
 }
@@ -308,6 +311,7 @@ pub enum HorizonError {
 impl core::fmt::Display for HorizonError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
+            HorizonError::WindowBuild(e) => write!(f, "window: {e}"),
             HorizonError::Window(e) => write!(f, "window: {e}"),
             HorizonError::Solver(e) => write!(f, "solver: {e}"),
         }
@@ -392,7 +396,7 @@ impl Horizon {
             &mission.envelope,
             weights,
         )
-        .map_err(HorizonError::Window)?;
+        .map_err(HorizonError::WindowBuild)?;
         // Any data fits the structure: load a hold at the start to build the solver on.
         let hold = WindowInputs {
             state: State::at_rest(mission.start.position_m),

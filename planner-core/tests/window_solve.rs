@@ -9,7 +9,8 @@ use planner_core::dynamics::{Dynamics, State};
 use planner_core::geometry::{Cuboid, Point};
 use planner_core::sequence::TravelModel;
 use planner_core::window::{
-    Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
+    Target, TargetMode, Window, WindowConfig, WindowInputs, WindowPlan, WindowUpdateError,
+    WindowWeights,
 };
 
 fn cube(c: Point, side: f64) -> Cuboid {
@@ -408,7 +409,7 @@ fn a_window_whose_every_path_is_blocked_is_infeasible() {
     };
     assert_eq!(
         window.update(&inputs),
-        Err(WindowError::TargetOutOfReach(0))
+        Err(WindowUpdateError::TargetOutOfReach(0))
     );
 }
 
