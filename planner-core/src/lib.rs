@@ -17,7 +17,7 @@
 //! | watching the rolling horizon's progress, escalating, aborting | [`progress`] |
 //! | visit order of the zone cubes (open path, travel-time metric) | [`sequence`] |
 //! | fixed capacities | [`limits`] |
-//! | the rows of Program P2 that window and reference share: variables, eq `agent_dynamics`, eqs `PEP`, `IFP` (feature `solver`) | `formulation` |
+//! | the rows of Program P2 that window and reference share: variables, eq `agent_dynamics`, face big-M rows (S_1, S_2, G_1, G_2, O_1, O_2), eqs `PEP`, `IFP` (feature `solver`) | `formulation` |
 //! | one rolling-horizon window of Program P2 (feature `solver`) | `window` |
 //! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
 //! | zone choice (S_5, S_6), route, rolling horizon (feature `solver`) | `horizon` |

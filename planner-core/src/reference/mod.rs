@@ -76,6 +76,9 @@
 //! not proven minimal, and the improvement search leaves the optimality gap open.
 //!
 //! # Files
+//! The rows P2 shares with the rolling horizon's window (the variables, eq `agent_dynamics`,
+//! the face big-M rows of S_1, S_2, G_1, G_2, O_1, O_2, the objective) are written by
+//! [`crate::formulation`]; what is the reference's own is here:
 //! - this one: the configuration, sizes and errors, and [`P2`] with its accessors;
 //! - `build`: the variables and rows of P2 ([`P2::new`]);
 //! - `presolve`: the boxes, bounds, big-M values and fixings ([`P2::presolve`]);

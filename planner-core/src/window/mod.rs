@@ -68,6 +68,9 @@
 //! [`BranchAndBound::solve_with`]: crate::bnb::BranchAndBound::solve_with
 //!
 //! # Files
+//! The rows a window shares with the reference (the variables, eq `agent_dynamics`, the face
+//! big-M rows of O_1, O_2 and S_1, the quadratic objective) are written by
+//! [`crate::formulation`]; what is the window's own is here:
 //! - this one: the window's public types and the [`Window`] with its accessors;
 //! - `build`: the variables and rows of the structure ([`Window::new`]);
 //! - `update`: one period's data loaded ([`Window::update`]), `presolve`: the boxes, bounds,
