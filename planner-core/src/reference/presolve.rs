@@ -34,11 +34,8 @@ impl P2 {
         self.presolve_checked(miqp, boxes).unwrap_or(false)
     }
 
-    pub(super) fn presolve_checked(
-        &self,
-        m: &mut Miqp,
-        boxes: &mut [Cuboid],
-    ) -> Result<bool, MiqpError> {
+    /// [`presolve_into`](Self::presolve_into), with the problem's structural errors.
+    fn presolve_checked(&self, m: &mut Miqp, boxes: &mut [Cuboid]) -> Result<bool, MiqpError> {
         let n = self.config.horizon_steps;
         let (tau, last) = self.config.goal_window;
         let step = step_bounds(&self.dynamics);
@@ -177,7 +174,7 @@ pub(super) fn fixing(m: &Miqp, v: VarId) -> Option<bool> {
 }
 
 /// Fixes `v` to `value`; false if it is fixed the other way.
-pub(super) fn force(m: &mut Miqp, v: VarId, value: bool) -> Result<bool, MiqpError> {
+fn force(m: &mut Miqp, v: VarId, value: bool) -> Result<bool, MiqpError> {
     match fixing(m, v) {
         Some(f) => Ok(f == value),
         None => m.fix_binary(v, value).map(|()| true),
@@ -185,7 +182,7 @@ pub(super) fn force(m: &mut Miqp, v: VarId, value: bool) -> Result<bool, MiqpErr
 }
 
 /// A visit fixed on, with its six face binaries.
-pub(super) fn force_visit(m: &mut Miqp, r: &RegionRef<'_>, v: VarId) -> Result<bool, MiqpError> {
+fn force_visit(m: &mut Miqp, r: &RegionRef<'_>, v: VarId) -> Result<bool, MiqpError> {
     let Some(i) = r.visit.iter().position(|&x| x == v) else {
         return Ok(false);
     };
@@ -201,13 +198,13 @@ pub(super) fn force_visit(m: &mut Miqp, r: &RegionRef<'_>, v: VarId) -> Result<b
 }
 
 /// Whether box `b` meets region `r` (closed, within rounding).
-pub(super) fn meets(b: &Cuboid, r: &Cuboid) -> bool {
+fn meets(b: &Cuboid, r: &Cuboid) -> bool {
     (0..3).all(|i| b.min[i] <= r.max[i] + 1e-9 && b.max[i] >= r.min[i] - 1e-9)
 }
 
 /// Shrinks the boxes to a visit of `r` at a step of `first..=last` its binaries and the boxes
 /// allow (to each visit fixed on, if there is one); false if none is possible.
-pub(super) fn confine(
+fn confine(
     m: &Miqp,
     boxes: &mut [Cuboid],
     r: &RegionRef<'_>,
@@ -236,7 +233,7 @@ pub(super) fn confine(
 /// Per step: visits outside `first..=last` or out of the box fixed off (they appear in no
 /// binding row), faces the box lies wholly beyond fixed off, a visit's faces fixed with it,
 /// and the smallest `M` of each S_1 / G_1 row. False on a contradiction.
-pub(super) fn settle_region(
+fn settle_region(
     m: &mut Miqp,
     boxes: &[Cuboid],
     r: &RegionRef<'_>,

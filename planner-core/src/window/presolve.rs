@@ -266,7 +266,7 @@ impl Layout {
 
     /// The fewest steps between a visit of region `a` and one of region `b`: positions move
     /// by at most `v_max dT` per step on each axis.
-    pub(super) fn steps_between(&self, a: &Cuboid, b: &Cuboid) -> usize {
+    fn steps_between(&self, a: &Cuboid, b: &Cuboid) -> usize {
         let v = &self.dynamics.velocity_mps;
         let steps = (0..3)
             .map(|i| {
