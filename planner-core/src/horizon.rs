@@ -34,14 +34,9 @@ use crate::progress::{Escalation, ProgressMonitor, ProgressSettings};
 use crate::route::{plan_route_priced, Route, RouteError};
 use crate::travel::{Airspace, Pricing, TravelModel};
 use crate::window::{
-    Target, TargetMode, Window, WindowConfig, WindowError, WindowInputs, WindowPlan, WindowWeights,
+    Target, TargetMode, Window, WindowBuildError, WindowConfig, WindowInputs, WindowPlan,
+    WindowUpdateError, WindowWeights,
 };
-
-// merge: re-export until window/reference import from the new path
-/// [`Mission::inflated_solids`].
-pub(crate) fn inflated_solids(mission: &Mission) -> Vec<Cuboid> {
-    mission.inflated_solids()
-}
 
 /// The route and settings `mission` is flown with: as its flight plan says (the route's
 /// pricing, the look-ahead and the price of time the ground rehearsed,
@@ -192,9 +187,12 @@ pub struct StepReport {
 /// Why the horizon could not be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum HorizonError {
+    /// The window structure could not be built.
+    #[error("window: {0}")]
+    WindowBuild(#[source] WindowBuildError),
     /// The window structure.
     #[error("window: {0}")]
-    Window(#[source] WindowError),
+    Window(#[source] WindowUpdateError),
     /// The solver.
     #[error("solver: {0}")]
     Solver(#[source] BnbError),
@@ -267,7 +265,7 @@ impl Horizon {
             &mission.envelope,
             weights,
         )
-        .map_err(HorizonError::Window)?;
+        .map_err(HorizonError::WindowBuild)?;
         // Any data fits the structure: load a hold at the start to build the solver on.
         let hold = WindowInputs {
             state: State::at_rest(mission.start.position_m),

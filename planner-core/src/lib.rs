@@ -19,7 +19,7 @@
 //! | visit order of the zone cubes (open path, travel-time metric) | [`sequence`] |
 //! | zone choice (S_5, S_6) and the route through the chosen zones' cubes (feature `std`) | `route` |
 //! | fixed capacities | [`limits`] |
-//! | the rows of Program P2 that window and reference share: variables, eq `agent_dynamics`, eqs `PEP`, `IFP` (feature `solver`) | `formulation` |
+//! | the rows of Program P2 that window and reference share: variables, eq `agent_dynamics`, face big-M rows (S_1, S_2, G_1, G_2, O_1, O_2), eqs `PEP`, `IFP` (feature `solver`) | `formulation` |
 //! | one rolling-horizon window of Program P2 (feature `solver`) | `window` |
 //! | sparse MIQP, LP files, branch-and-bound (feature `solver`) | `miqp`, `lp`, `bnb` |
 //! | the rolling horizon that flies the route, window by window (feature `solver`) | `horizon` |

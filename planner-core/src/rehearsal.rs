@@ -38,9 +38,9 @@ use nalgebra::Vector3;
 
 use crate::bnb::Clock;
 use crate::dynamics::State;
+use crate::formulation::path_and_input_penalties;
 use crate::horizon::{Horizon, HorizonError, HorizonSettings, PlanError};
 use crate::mission::{FlightPlanSpec, Mission, FLIGHT_PLAN_VERSION};
-use crate::reference::path_and_input_penalties;
 use crate::route::{plan_route_priced, Route};
 use crate::travel::Pricing;
 

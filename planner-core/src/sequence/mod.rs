@@ -51,9 +51,7 @@ use heapless::Vec;
 
 use crate::geometry::{Cuboid, Point};
 use crate::limits::{MAX_CUBES_PER_ZONE, MAX_OBJECTS};
-use crate::travel::{Airspace, BLOCKED_LEG_PENALTY_S};
-// merge: re-export until window/reference import from the new path (then a plain `use`)
-pub use crate::travel::TravelModel;
+use crate::travel::{Airspace, TravelModel, BLOCKED_LEG_PENALTY_S};
 
 mod search;
 
