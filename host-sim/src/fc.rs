@@ -30,8 +30,8 @@
 use std::collections::VecDeque;
 
 use nalgebra::Vector3;
-use onboard::contract::{check_version, Setpoint, SetpointMode, StateFlags};
 use planner_core::dynamics::{Dynamics, State};
+use searchplan_link::contract::{check_version, Setpoint, SetpointMode, StateFlags};
 use serde::Serialize;
 
 use crate::controller::{Controller, Target};
@@ -266,7 +266,7 @@ impl FlightController {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use onboard::contract::CONTRACT_VERSION;
+    use searchplan_link::contract::CONTRACT_VERSION;
 
     fn track(sequence: u64, t: f64, p: [f64; 3], v: [f64; 3], u: [f64; 3]) -> Setpoint {
         Setpoint {

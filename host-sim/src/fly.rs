@@ -25,14 +25,14 @@ use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::*;
 use nalgebra::Vector3;
-use onboard::contract::{
-    HoldReason, PlanSourceCode, PlannerMode, PlannerStatus, UploadFrame, VehicleState,
-    CONTRACT_VERSION,
-};
-use onboard::link::{open_services, upload_publisher, LinkConfig};
 use planner_core::horizon::{plan_flight, HorizonSettings, PlanSource, Route};
 use planner_core::limits::MAX_MISSION_BYTES;
 use planner_core::mission::Mission;
+use searchplan_link::contract::{
+    HoldReason, PlanSourceCode, PlannerMode, PlannerStatus, UploadFrame, VehicleState,
+    CONTRACT_VERSION,
+};
+use searchplan_link::services::{open_services, upload_publisher, LinkConfig};
 use serde::Serialize;
 
 use crate::disturbance::{Disturbances, SplitMix64};
@@ -762,7 +762,11 @@ impl Intake {
     /// `next_sequence - 1`. True when any came.
     fn drain(
         &mut self,
-        sub: &iceoryx2::port::subscriber::Subscriber<ipc::Service, onboard::contract::Setpoint, ()>,
+        sub: &iceoryx2::port::subscriber::Subscriber<
+            ipc::Service,
+            searchplan_link::contract::Setpoint,
+            (),
+        >,
         fc: &mut FlightController,
         link: &mut LinkFigures,
         t: f64,
@@ -800,11 +804,11 @@ impl Intake {
 /// Uploads `mission` until onboard answers; an accept goes on, a reject is an error.
 fn upload(
     mission: &Mission,
-    services: &onboard::link::Services,
+    services: &searchplan_link::services::Services,
     node: &Node<ipc::Service>,
     replies: &iceoryx2::port::subscriber::Subscriber<
         ipc::Service,
-        onboard::contract::UploadReply,
+        searchplan_link::contract::UploadReply,
         (),
     >,
 ) -> Result<(), FlyError> {

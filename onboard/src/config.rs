@@ -6,9 +6,9 @@ use std::time::Duration;
 use clap::Parser;
 use planner_core::horizon::HorizonSettings;
 use planner_core::limits::{MAX_WINDOW_STEPS, MAX_WINDOW_TARGETS};
+use searchplan_link::services::LinkConfig;
 
 use crate::flight::TrackingBound;
-use crate::link::LinkConfig;
 
 /// `onboard`: the planner process on the vehicle.
 #[derive(Debug, Clone, Parser)]
@@ -89,16 +89,9 @@ impl Default for Settings {
 }
 
 /// An option out of its range.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
 pub struct ConfigError(pub String);
-
-impl core::fmt::Display for ConfigError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for ConfigError {}
 
 fn check(ok: bool, what: impl FnOnce() -> String) -> Result<(), ConfigError> {
     if ok {

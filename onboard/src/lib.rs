@@ -1,8 +1,8 @@
 //! The onboard planner process: the rolling horizon of planner-core between the flight
-//! controller and the ground, over iceoryx2 shared memory (docs/protocol.md).
+//! controller and the ground, over iceoryx2 shared memory (docs/protocol.md). The messages
+//! and the services that carry them are the [`searchplan_link`] crate's, shared with the
+//! flight controller.
 //!
-//! - [`contract`]: the messages both sides exchange.
-//! - [`link`]: the services, opened in one place with one set of QoS settings.
 //! - [`config`]: the command line and the settings it gives.
 //! - [`safety`]: which states the planner may trust, and why it holds otherwise.
 //! - [`setpoint`]: setpoints interpolated from the plan of the last period.
@@ -13,9 +13,7 @@
 //! - [`runner`]: the iceoryx2 `WaitSet` loop around the pilot.
 
 pub mod config;
-pub mod contract;
 pub mod flight;
-pub mod link;
 mod log;
 pub mod pilot;
 pub mod runner;

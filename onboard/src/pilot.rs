@@ -12,12 +12,12 @@ use planner_core::horizon::{HorizonSettings, PlanSource};
 use planner_core::mission::Mission;
 use planner_core::progress::Escalation;
 use planner_core::window::WindowPlan;
-
-use crate::config::Settings;
-use crate::contract::{
+use searchplan_link::contract::{
     check_version, HoldReason, PlanSourceCode, PlannerMode, PlannerStatus, Setpoint, SetpointMode,
     StateFlags, UploadFrame, UploadReply, VehicleState, CONTRACT_VERSION, UPLOAD_ID_BYTES,
 };
+
+use crate::config::Settings;
 use crate::flight::{Flight, Period, TrackingBound};
 use crate::log::log;
 use crate::safety::check_state;

@@ -9,12 +9,16 @@ use std::time::Duration;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
-use iceoryx2::waitset::WaitSetRunResult;
+use iceoryx2::waitset::{
+    WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError, WaitSetRunResult,
+};
 use planner_core::mission::Mission;
+use searchplan_link::contract::{PlannerStatus, Setpoint, UploadReply};
+use searchplan_link::services::{
+    open_services, Channel, NodeError, PortError, ServiceError, Services,
+};
 
 use crate::config::Settings;
-use crate::contract::{PlannerStatus, Setpoint, UploadReply};
-use crate::link::{open_services, Channel, LinkError, Services};
 use crate::log::log;
 use crate::pilot::Pilot;
 
@@ -38,11 +42,50 @@ impl Stop {
     }
 }
 
-fn failed(what: &str) -> impl FnOnce(&dyn core::fmt::Debug) -> LinkError + '_ {
-    move |e| LinkError {
-        what: what.to_owned(),
-        problem: format!("{e:?}"),
-    }
+/// The node or a service of [`Runner::new`] could not be opened.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum StartError {
+    /// The node.
+    #[error(transparent)]
+    Node(#[from] NodeError),
+    /// A service.
+    #[error(transparent)]
+    Service(#[from] ServiceError),
+}
+
+/// The loop of [`Runner::run`] could not be set up, or its wait failed.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RunError {
+    /// A port on one of the services.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// iceoryx2 could not create the `WaitSet`.
+    #[error("waitset: {source:?}")]
+    WaitSet {
+        /// iceoryx2's error.
+        #[source]
+        source: WaitSetCreateError,
+    },
+    /// The `WaitSet` refused an attachment (`attachment` names it).
+    #[error("{attachment}: {source:?}")]
+    Attach {
+        /// The attachment.
+        attachment: &'static str,
+        /// iceoryx2's error.
+        #[source]
+        source: WaitSetAttachmentError,
+    },
+    /// The `WaitSet`'s wait failed.
+    #[error("waitset: {source:?}")]
+    Wait {
+        /// iceoryx2's error.
+        #[source]
+        source: WaitSetRunError,
+    },
+}
+
+fn attach_error(attachment: &'static str) -> impl FnOnce(WaitSetAttachmentError) -> RunError {
+    move |source| RunError::Attach { attachment, source }
 }
 
 /// A publisher and the notifier that announces its samples.
@@ -53,18 +96,18 @@ struct Outlet<T: core::fmt::Debug + ZeroCopySend + 'static> {
 }
 
 impl<T: core::fmt::Debug + ZeroCopySend + Copy + 'static> Outlet<T> {
-    fn new(channel: &Channel<T>, what: &str) -> Result<Self, LinkError> {
+    fn new(channel: &Channel<T>, port: &'static str) -> Result<Self, PortError> {
         Ok(Self {
             publisher: channel
                 .data
                 .publisher_builder()
                 .create()
-                .map_err(|e| failed(what)(&e))?,
+                .map_err(|source| PortError::Publisher { port, source })?,
             notifier: channel
                 .event
                 .notifier_builder()
                 .create()
-                .map_err(|e| failed(what)(&e))?,
+                .map_err(|source| PortError::Notifier { port, source })?,
             failures: 0,
         })
     }
@@ -94,7 +137,7 @@ pub struct Runner {
 impl Runner {
     /// Opens the services of `settings.link`; `mission` is flown from the first good state
     /// (none: wait for an upload).
-    pub fn new(settings: Settings, mission: Option<Mission>) -> Result<Self, LinkError> {
+    pub fn new(settings: Settings, mission: Option<Mission>) -> Result<Self, StartError> {
         let node = settings.link.node("onboard")?;
         let services = open_services(&node)?;
         let pilot = Pilot::new(&settings, mission);
@@ -119,32 +162,44 @@ impl Runner {
     }
 
     /// Runs until SIGINT, SIGTERM or the stop flag.
-    pub fn run(&mut self) -> Result<Stop, LinkError> {
+    pub fn run(&mut self) -> Result<Stop, RunError> {
         let s = &self.services;
         let states = s
             .state
             .data
             .subscriber_builder()
             .create()
-            .map_err(|e| failed("state subscriber")(&e))?;
+            .map_err(|source| PortError::Subscriber {
+                port: "state subscriber",
+                source,
+            })?;
         let state_events = s
             .state
             .event
             .listener_builder()
             .create()
-            .map_err(|e| failed("state listener")(&e))?;
+            .map_err(|source| PortError::Listener {
+                port: "state listener",
+                source,
+            })?;
         let uploads = s
             .upload
             .data
             .subscriber_builder()
             .create()
-            .map_err(|e| failed("upload subscriber")(&e))?;
+            .map_err(|source| PortError::Subscriber {
+                port: "upload subscriber",
+                source,
+            })?;
         let upload_events = s
             .upload
             .event
             .listener_builder()
             .create()
-            .map_err(|e| failed("upload listener")(&e))?;
+            .map_err(|source| PortError::Listener {
+                port: "upload listener",
+                source,
+            })?;
         let mut setpoints = Outlet::<Setpoint>::new(&s.setpoint, "setpoint publisher")?;
         let mut statuses = Outlet::<PlannerStatus>::new(&s.status, "status publisher")?;
         let mut replies = Outlet::<UploadReply>::new(&s.reply, "reply publisher")?;
@@ -152,16 +207,16 @@ impl Runner {
         let waitset = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
-            .map_err(|e| failed("waitset")(&e))?;
+            .map_err(|source| RunError::WaitSet { source })?;
         let state_guard = waitset
             .attach_deadline(&state_events, self.settings.state_timeout)
-            .map_err(|e| failed("state deadline")(&e))?;
+            .map_err(attach_error("state deadline"))?;
         let upload_guard = waitset
             .attach_notification(&upload_events)
-            .map_err(|e| failed("upload notification")(&e))?;
+            .map_err(attach_error("upload notification"))?;
         let tick_guard = waitset
             .attach_interval(self.settings.setpoint_interval)
-            .map_err(|e| failed("setpoint interval")(&e))?;
+            .map_err(attach_error("setpoint interval"))?;
 
         // iceoryx2 installs its SIGINT/SIGTERM handlers when it first asks for a signal:
         // ask now, so that from the line below on a signal stops the loop cleanly.
@@ -223,7 +278,7 @@ impl Runner {
         };
         let result = waitset
             .wait_and_process(on_wake)
-            .map_err(|e| failed("waitset")(&e))?;
+            .map_err(|source| RunError::Wait { source })?;
         Ok(match result {
             WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => Stop::Signal,
             WaitSetRunResult::StopRequest | WaitSetRunResult::AllEventsHandled => Stop::Requested,

@@ -3,8 +3,7 @@
 use nalgebra::Vector3;
 use planner_core::dynamics::State;
 use planner_core::geometry::Cuboid;
-
-use crate::contract::{check_version, HoldReason, VehicleState};
+use searchplan_link::contract::{check_version, HoldReason, VehicleState};
 
 /// The planner's state of a received message, or why onboard must hold instead: another
 /// contract version ([`HoldReason::VersionMismatch`], checked before anything else is read),
@@ -33,7 +32,7 @@ pub fn check_state(message: &VehicleState, world: &Cuboid) -> Result<State, Hold
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contract::{StateFlags, CONTRACT_VERSION};
+    use searchplan_link::contract::{StateFlags, CONTRACT_VERSION};
 
     fn message() -> VehicleState {
         VehicleState {

@@ -12,8 +12,7 @@
 use nalgebra::Vector3;
 use planner_core::dynamics::{Dynamics, State};
 use planner_core::window::WindowPlan;
-
-use crate::contract::{Setpoint, SetpointMode, CONTRACT_VERSION};
+use searchplan_link::contract::{Setpoint, SetpointMode, CONTRACT_VERSION};
 
 /// Where the plan has the vehicle at one instant, and the input it applies there.
 #[derive(Debug, Clone, Copy, PartialEq)]

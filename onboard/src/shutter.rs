@@ -2,24 +2,24 @@
 //!
 //! A target reached is a picture owed: it is the whole point of the search, so it must not
 //! be lost with a setpoint. Each trigger gets the next picture number; the number rides on
-//! every setpoint ([`Setpoint::camera_shot`](crate::contract::Setpoint::camera_shot)) until
-//! the flight controller's state says it was taken
-//! ([`VehicleState::shots_taken`](crate::contract::VehicleState::shots_taken)), and only
-//! then does the next picture go out. This is the camera-capture acknowledgement of MAVLink
-//! (`CAMERA_IMAGE_CAPTURED.image_index`) in two integers. Numbers go on from the flight
-//! controller's count, so an onboard restarted in flight does not reuse one.
+//! every setpoint ([`Setpoint::camera_shot`]) until the flight controller's state says it was
+//! taken ([`VehicleState::shots_taken`]), and only then does the next picture go out. This
+//! is the camera-capture acknowledgement of MAVLink (`CAMERA_IMAGE_CAPTURED.image_index`) in
+//! two integers. Numbers go on from the flight controller's count, so an onboard restarted
+//! in flight does not reuse one.
 //!
 //! The queue is fixed ([`SHOTS_QUEUED`]): no heap in the loop. A full queue means the flight
 //! controller has acknowledged nothing for that many triggers (it is silent, and the vehicle
 //! is in a stale-state hold); the newest trigger is then refused and counted, and the
 //! pictures already queued keep their order.
+//!
+//! [`VehicleState::shots_taken`]: searchplan_link::contract::VehicleState::shots_taken
 
 use heapless::Deque;
 use nalgebra::Vector3;
 use planner_core::geometry::FaceDir;
 use planner_core::horizon::look_direction;
-
-use crate::contract::Setpoint;
+use searchplan_link::contract::Setpoint;
 
 /// Pictures triggered and not yet acknowledged that the shutter keeps.
 pub const SHOTS_QUEUED: usize = 16;

@@ -15,8 +15,8 @@ use core::time::Duration;
 use planner_core::bnb::Clock;
 use planner_core::dynamics::Dynamics;
 use planner_core::window::WindowPlan;
+use searchplan_link::contract::{Setpoint, SetpointMode};
 
-use crate::contract::{Setpoint, SetpointMode};
 use crate::setpoint::{plan_at, setpoint};
 use crate::shutter::Shot;
 
@@ -138,11 +138,11 @@ impl<C: Clock> Clock for StreamingClock<'_, C> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contract::CONTRACT_VERSION;
     use crate::shutter::ShotNumber;
     use nalgebra::Vector3;
     use planner_core::geometry::FaceDir;
     use planner_core::window::WindowConfig;
+    use searchplan_link::contract::CONTRACT_VERSION;
 
     /// A clock advanced by hand.
     struct Fake(Cell<Duration>);

@@ -15,7 +15,7 @@ mod counting;
 use std::time::Duration;
 
 use counting::{checkpoint, COUNTED};
-use onboard::contract::SetpointMode;
+use searchplan_link::contract::SetpointMode;
 use support::{mission, settings, FakeFc, Isolated, Onboard};
 
 /// States per planning period (dT = 1 s at 50 Hz).

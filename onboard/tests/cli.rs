@@ -9,7 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{self, Receiver};
 use std::time::Duration;
 
-use onboard::contract::SetpointMode;
+use searchplan_link::contract::SetpointMode;
 use support::{mission, FakeFc, Isolated};
 
 /// An onboard child process and its stderr, line by line.

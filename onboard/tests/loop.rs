@@ -5,12 +5,12 @@ mod support;
 
 use std::time::{Duration, Instant};
 
-use onboard::contract::{
-    HoldReason, PlannerMode, PlannerStatus, Setpoint, SetpointMode, VehicleState, CONTRACT_VERSION,
-};
 use planner_core::dynamics::{Dynamics, State};
 use planner_core::horizon::plan_route;
 use planner_core::limits::MAX_MISSION_BYTES;
+use searchplan_link::contract::{
+    HoldReason, PlannerMode, PlannerStatus, Setpoint, SetpointMode, VehicleState, CONTRACT_VERSION,
+};
 use support::{mission, settings, FakeFc, Isolated, Onboard};
 
 /// A change to a good state message, and the hold reason it must give.

@@ -68,8 +68,8 @@ impl Isolation {
     }
 
     /// The link configuration of this isolation.
-    pub fn link(&self) -> onboard::link::LinkConfig {
-        onboard::link::LinkConfig {
+    pub fn link(&self) -> searchplan_link::services::LinkConfig {
+        searchplan_link::services::LinkConfig {
             prefix: self.prefix.clone(),
             root: Some(self.root.clone()),
         }

@@ -4,9 +4,9 @@
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use onboard::contract::{UploadFrame, UploadReply};
-use onboard::link::{open_services, upload_publisher};
 use planner_core::mission::Mission;
+use searchplan_link::contract::{UploadFrame, UploadReply};
+use searchplan_link::services::{open_services, upload_publisher};
 use searchplan_tests::{assert_passed, stop, Isolation, ROOT};
 
 const SIDE: &str = "missions/paper-face-side.toml";

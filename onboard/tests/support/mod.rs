@@ -15,13 +15,13 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use onboard::config::Settings;
-use onboard::contract::{
-    PlannerStatus, Setpoint, StateFlags, UploadFrame, UploadReply, VehicleState, CONTRACT_VERSION,
-};
-use onboard::link::{open_services, upload_publisher, LinkConfig, Services};
 use onboard::runner::{Runner, Stop};
 use planner_core::dynamics::{Dynamics, State};
 use planner_core::mission::Mission;
+use searchplan_link::contract::{
+    PlannerStatus, Setpoint, StateFlags, UploadFrame, UploadReply, VehicleState, CONTRACT_VERSION,
+};
+use searchplan_link::services::{open_services, upload_publisher, LinkConfig, Services};
 
 /// A mission of the repository.
 pub fn mission(name: &str) -> Mission {

@@ -1,8 +1,8 @@
 //! The services open from two nodes with one configuration, carry a state and an upload, and
 //! stay apart from another prefix.
 
-use onboard::contract::{StateFlags, UploadFrame, VehicleState, CONTRACT_VERSION};
-use onboard::link::{open_services, upload_publisher, LinkConfig};
+use searchplan_link::contract::{StateFlags, UploadFrame, VehicleState, CONTRACT_VERSION};
+use searchplan_link::services::{open_services, upload_publisher, LinkConfig};
 
 fn isolated(tag: &str) -> (LinkConfig, std::path::PathBuf) {
     let root = std::env::temp_dir().join(format!("searchplan-link-{tag}-{}", std::process::id()));

@@ -20,23 +20,12 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const CONTRACT_VERSION: u16 = 3;
 
 /// A message from a peer built on another contract version.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("message of contract version {found} (this build speaks {CONTRACT_VERSION})")]
 pub struct VersionMismatch {
     /// The version the message carries.
     pub found: u16,
 }
-
-impl core::fmt::Display for VersionMismatch {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(
-            f,
-            "message of contract version {} (this build speaks {CONTRACT_VERSION})",
-            self.found
-        )
-    }
-}
-
-impl std::error::Error for VersionMismatch {}
 
 /// `Ok` when a message's `version` is this build's [`CONTRACT_VERSION`].
 pub fn check_version(version: u16) -> Result<(), VersionMismatch> {
@@ -48,21 +37,14 @@ pub fn check_version(version: u16) -> Result<(), VersionMismatch> {
 }
 
 /// An enumeration code no variant has.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {kind} code {code}")]
 pub struct UnknownCode {
     /// The enumeration.
     pub kind: &'static str,
     /// The code received.
     pub code: u8,
 }
-
-impl core::fmt::Display for UnknownCode {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "unknown {} code {}", self.kind, self.code)
-    }
-}
-
-impl std::error::Error for UnknownCode {}
 
 /// One `u8`-coded enumeration: its variants, their codes and the conversions both ways.
 macro_rules! wire_enum {
@@ -278,7 +260,7 @@ pub struct PlannerStatus {
     pub fallbacks: u32,
     /// Pictures triggered and not yet acknowledged by the flight controller.
     pub pictures_owed: u32,
-    /// Pictures refused because too many were unacknowledged (see `onboard::shutter`).
+    /// Pictures refused because too many were unacknowledged (onboard's `shutter` module).
     pub pictures_refused: u32,
     /// The progress monitor's level (`planner_core::progress::Escalation`): 0 none, 1 the
     /// price of time raised, 2 the look-ahead raised too, 3 aborted.
