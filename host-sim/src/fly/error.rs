@@ -9,10 +9,10 @@ use iceoryx2::port::notifier::NotifierCreateError;
 use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::{LoanError, SendError};
-use onboard::link::LinkError;
 use planner_core::horizon::PlanError;
 use planner_core::mission::{MissionError, UploadError};
 use planner_core::route::RouteError;
+use searchplan_link::services::{NodeError, PortError, ServiceError};
 
 use crate::report::WriteError;
 
@@ -62,9 +62,15 @@ pub enum FlyError {
         #[source]
         source: io::Error,
     },
-    /// onboard's services or the FC's node could not be opened.
-    #[error("{0}")]
-    Link(#[from] LinkError),
+    /// The FC's node could not be created.
+    #[error(transparent)]
+    Node(#[from] NodeError),
+    /// onboard's services could not be opened.
+    #[error(transparent)]
+    Services(#[from] ServiceError),
+    /// The upload's publisher could not be created.
+    #[error(transparent)]
+    Port(#[from] PortError),
     /// A publisher could not be created.
     #[error("{port}: {source:?}")]
     Publisher {

@@ -1,10 +1,10 @@
 //! A flown `fly` and its report: the judge on the samples, the planning figures from
 //! onboard's statuses.
 
-use onboard::contract::{PlanSourceCode, PlannerStatus};
 use planner_core::horizon::PlanSource;
 use planner_core::mission::Mission;
 use planner_core::route::Route;
+use searchplan_link::contract::{PlanSourceCode, PlannerStatus};
 
 use crate::report::{LinkFigures, PeriodFigures, Planning, Report};
 use crate::trajectory::Trajectory;

@@ -1,4 +1,4 @@
-//! The flight controller's ports on onboard's services ([`onboard::link`], docs/protocol.md):
+//! The flight controller's ports on onboard's services ([`searchplan_link::services`], docs/protocol.md):
 //! opened once, then used to wait for onboard, to upload the mission and, every tick, to
 //! publish the state and take setpoints and statuses.
 
@@ -10,10 +10,10 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use onboard::contract::{PlannerStatus, Setpoint, UploadFrame, UploadReply, VehicleState};
-use onboard::link::{open_services, upload_publisher, LinkConfig, Services};
 use planner_core::limits::MAX_MISSION_BYTES;
 use planner_core::mission::Mission;
+use searchplan_link::contract::{PlannerStatus, Setpoint, UploadFrame, UploadReply, VehicleState};
+use searchplan_link::services::{open_services, upload_publisher, LinkConfig, Services};
 
 use super::child::Onboard;
 use super::error::FlyError;

@@ -8,11 +8,11 @@ use std::time::{Duration, Instant};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use nalgebra::Vector3;
-use onboard::contract::{
-    HoldReason, PlannerMode, PlannerStatus, Setpoint, VehicleState, CONTRACT_VERSION,
-};
 use planner_core::mission::Mission;
 use planner_core::route::Route;
+use searchplan_link::contract::{
+    HoldReason, PlannerMode, PlannerStatus, Setpoint, VehicleState, CONTRACT_VERSION,
+};
 
 use super::child::Onboard;
 use super::error::FlyError;
