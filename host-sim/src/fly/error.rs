@@ -4,10 +4,6 @@
 use std::io;
 use std::path::PathBuf;
 
-use iceoryx2::port::listener::ListenerCreateError;
-use iceoryx2::port::notifier::NotifierCreateError;
-use iceoryx2::port::publisher::PublisherCreateError;
-use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::port::{LoanError, SendError};
 use planner_core::horizon::PlanError;
 use planner_core::mission::{MissionError, UploadError};
@@ -68,45 +64,9 @@ pub enum FlyError {
     /// onboard's services could not be opened.
     #[error(transparent)]
     Services(#[from] ServiceError),
-    /// The upload's publisher could not be created.
+    /// A port on onboard's services could not be created.
     #[error(transparent)]
     Port(#[from] PortError),
-    /// A publisher could not be created.
-    #[error("{port}: {source:?}")]
-    Publisher {
-        /// Which.
-        port: &'static str,
-        /// iceoryx2's error.
-        #[source]
-        source: PublisherCreateError,
-    },
-    /// A subscriber could not be created.
-    #[error("{port}: {source:?}")]
-    Subscriber {
-        /// Which.
-        port: &'static str,
-        /// iceoryx2's error.
-        #[source]
-        source: SubscriberCreateError,
-    },
-    /// An event notifier could not be created.
-    #[error("{port}: {source:?}")]
-    Notifier {
-        /// Which.
-        port: &'static str,
-        /// iceoryx2's error.
-        #[source]
-        source: NotifierCreateError,
-    },
-    /// An event listener could not be created.
-    #[error("{port}: {source:?}")]
-    Listener {
-        /// Which.
-        port: &'static str,
-        /// iceoryx2's error.
-        #[source]
-        source: ListenerCreateError,
-    },
     /// The onboard child exited before it came up.
     #[error("onboard exited before it came up")]
     ExitedBeforeUp,

@@ -13,7 +13,7 @@ use iceoryx2::prelude::*;
 use planner_core::limits::MAX_MISSION_BYTES;
 use planner_core::mission::Mission;
 use searchplan_link::contract::{PlannerStatus, Setpoint, UploadFrame, UploadReply, VehicleState};
-use searchplan_link::services::{open_services, upload_publisher, LinkConfig, Services};
+use searchplan_link::services::{open_services, upload_publisher, LinkConfig, PortError, Services};
 
 use super::child::Onboard;
 use super::error::FlyError;
@@ -41,13 +41,15 @@ impl Ports {
         };
         let node = config.node("host-sim-fc")?;
         let services = open_services(&node)?;
-        let subscriber = |port: &'static str| move |source| FlyError::Subscriber { port, source };
+        let subscriber = |port: &'static str| {
+            move |source| FlyError::Port(PortError::Subscriber { port, source })
+        };
         let state_pub = services
             .state
             .data
             .publisher_builder()
             .create()
-            .map_err(|source| FlyError::Publisher {
+            .map_err(|source| PortError::Publisher {
                 port: "state publisher",
                 source,
             })?;
@@ -56,7 +58,7 @@ impl Ports {
             .event
             .notifier_builder()
             .create()
-            .map_err(|source| FlyError::Notifier {
+            .map_err(|source| PortError::Notifier {
                 port: "state notifier",
                 source,
             })?;
@@ -71,7 +73,7 @@ impl Ports {
             .event
             .listener_builder()
             .create()
-            .map_err(|source| FlyError::Listener {
+            .map_err(|source| PortError::Listener {
                 port: "setpoint listener",
                 source,
             })?;
@@ -142,7 +144,7 @@ impl Ports {
             .event
             .notifier_builder()
             .create()
-            .map_err(|source| FlyError::Notifier {
+            .map_err(|source| PortError::Notifier {
                 port: "upload notifier",
                 source,
             })?;
