@@ -1,12 +1,12 @@
 //! Choosing how to fly a mission by flying it first, on the nominal model.
 //!
 //! Two decisions of the rolling horizon are priced by estimates only: the visit order, by the
-//! travel-time model of [`crate::sequence`], and how many targets a window looks ahead. The
+//! travel-time model of [`crate::travel`], and how many targets a window looks ahead. The
 //! estimate prices each leg alone, so it cannot see what a leg's end velocity costs the next
 //! one. On the paper's one-face missions that is most of the gap to Program P2: the sustained
 //! model sinks as fast as it flies level, so it orders the rows "middle, top, then down",
 //! and a vehicle that sinks at 15 m/s takes eight steps to stop for the next row. The model
-//! whose legs end at rest ([`TravelModel::ending_at_rest`]) climbs the rows as a snake and
+//! whose legs end at rest ([`crate::travel::TravelModel::ending_at_rest`]) climbs the rows as a snake and
 //! sinks once, into the goal. Which of the two flies faster depends on the mission (on
 //! paper-face-side the sustained order does), so each is flown.
 //!

@@ -16,7 +16,7 @@
 //!   it guarantees ([`crate::zones::Zone::p_guaranteed`]); a cube without an interior region
 //!   cannot be visited, so its zone gets `zhat_i = 0`;
 //! - obstacle avoidance, eqs O_1, O_2, for every obstacle part and object of interest,
-//!   inflated by the vehicle radius and safety margin ([`inflated_solids`]), at the steps
+//!   inflated by the vehicle radius and safety margin ([`Mission::inflated_solids`]), at the steps
 //!   `t = 1..T` (the paper's constraints hold at the sample instants only; segments between
 //!   them are not constrained, unlike the rolling horizon's windows);
 //! - the goal region, eqs G_1..G_3, visited at least once in the window `[tau, T]`;
@@ -112,7 +112,6 @@ use crate::zones::ZoneIndex;
 #[cfg(doc)]
 use crate::{
     bnb::{BranchAndBound, Structure},
-    horizon::inflated_solids,
     reach::{confine_to_visit, reachable_boxes, sweep},
 };
 
