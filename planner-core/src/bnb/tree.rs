@@ -196,16 +196,9 @@ impl Tree {
     /// child `up_first` says is made last, so it comes first among equals.
     pub(super) fn branch(&mut self, slot: usize, k: usize, up_first: bool, bound: f64) {
         let depth = self.nodes[slot].depth + 1;
-        match self.free.pop() {
-            Some(other) => {
-                let other = other as usize;
-                let from = self.mask_range(slot);
-                let to = self.mask_range(other).start;
-                self.masks.copy_within(from, to);
-                self.fix(other, k, !up_first);
-                self.open(other, bound, depth);
-            }
-            None => self.unresolved = self.unresolved.min(bound),
+        if let Some(other) = self.sibling_of(slot, bound) {
+            self.fix(other, k, !up_first);
+            self.open(other, bound, depth);
         }
         self.fix(slot, k, up_first);
         self.open(slot, bound, depth);
@@ -215,23 +208,30 @@ impl Tree {
     /// with the binaries `group[split..]` fixed to 0, the second with `group[..split]`.
     pub(super) fn branch_group(&mut self, slot: usize, group: &[usize], split: usize, bound: f64) {
         let depth = self.nodes[slot].depth + 1;
-        match self.free.pop() {
-            Some(other) => {
-                let other = other as usize;
-                let from = self.mask_range(slot);
-                let to = self.mask_range(other).start;
-                self.masks.copy_within(from, to);
-                for &k in &group[..split] {
-                    self.fix(other, k, false);
-                }
-                self.open(other, bound, depth);
+        if let Some(other) = self.sibling_of(slot, bound) {
+            for &k in &group[..split] {
+                self.fix(other, k, false);
             }
-            None => self.unresolved = self.unresolved.min(bound),
+            self.open(other, bound, depth);
         }
         for &k in &group[split..] {
             self.fix(slot, k, false);
         }
         self.open(slot, bound, depth);
+    }
+
+    /// A free slot holding a copy of the fixings of the node in `slot`, for its second
+    /// child; `None` when the pool is full, and `bound` is then kept as unresolved.
+    fn sibling_of(&mut self, slot: usize, bound: f64) -> Option<usize> {
+        let Some(other) = self.free.pop() else {
+            self.unresolved = self.unresolved.min(bound);
+            return None;
+        };
+        let other = other as usize;
+        let from = self.mask_range(slot);
+        let to = self.mask_range(other).start;
+        self.masks.copy_within(from, to);
+        Some(other)
     }
 
     /// Fixes binary `k` to `value` at the node in `slot`.

@@ -52,8 +52,7 @@ pub fn inside_row(
     m: f64,
     rhs: f64,
 ) -> FaceRow {
-    let row = b.add_le(&[(pt[f.axis().index()], f.sign()), (x, m)], rhs);
-    FaceRow { row, binary: x }
+    face_row(b, f.sign(), f, pt, x, m, rhs)
 }
 
 /// The row of eq O_1 for face `f` at the position `pt`: `-alpha_f' p + m x <= rhs`.
@@ -65,7 +64,20 @@ pub fn outside_row(
     m: f64,
     rhs: f64,
 ) -> FaceRow {
-    let row = b.add_le(&[(pt[f.axis().index()], -f.sign()), (x, m)], rhs);
+    face_row(b, -f.sign(), f, pt, x, m, rhs)
+}
+
+/// `side p_axis(f) + m x <= rhs`: the half-space row of face `f`, relaxed by `x`.
+fn face_row(
+    b: &mut MiqpBuilder,
+    side: f64,
+    f: FaceDir,
+    pt: &[VarId; 3],
+    x: VarId,
+    m: f64,
+    rhs: f64,
+) -> FaceRow {
+    let row = b.add_le(&[(pt[f.axis().index()], side), (x, m)], rhs);
     FaceRow { row, binary: x }
 }
 

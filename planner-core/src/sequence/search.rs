@@ -184,40 +184,36 @@ fn improves(new: f64, old: f64) -> bool {
 
 /// Nearest neighbour from the start: always fly to the quickest unvisited target.
 fn nearest_forward(legs: &Legs<'_, '_>) -> NodePath {
-    let n = legs.n();
-    let mut visited = [false; MAX_TARGETS];
-    let mut path = NodePath::new();
-    let _ = path.push(n as u16);
-    let mut at = n as u16;
-    for _ in 0..n {
-        let mut best: Option<(f64, usize)> = None;
-        for (t, _) in visited[..n].iter().enumerate().filter(|(_, v)| !**v) {
-            let c = legs.cost(at, t as u16);
-            match best {
-                Some((b, _)) if c >= b => {}
-                _ => best = Some((c, t)),
-            }
-        }
-        let Some((_, t)) = best else { break };
-        visited[t] = true;
-        let _ = path.push(t as u16);
-        at = t as u16;
-    }
-    let _ = path.push((n + 1) as u16);
-    path
+    nearest(legs, false)
 }
 
 /// Nearest neighbour backwards from the goal: always come from the quickest unvisited target.
 fn nearest_backward(legs: &Legs<'_, '_>) -> NodePath {
+    nearest(legs, true)
+}
+
+/// Nearest neighbour from the start (`backward` false) or from the goal: the quickest
+/// unvisited target next, each leg priced in its flying direction; the path start to goal.
+fn nearest(legs: &Legs<'_, '_>, backward: bool) -> NodePath {
     let n = legs.n();
+    let (start, goal) = (n as u16, (n + 1) as u16);
+    let (first, last) = if backward {
+        (goal, start)
+    } else {
+        (start, goal)
+    };
     let mut visited = [false; MAX_TARGETS];
     let mut path = NodePath::new();
-    let _ = path.push((n + 1) as u16);
-    let mut at = (n + 1) as u16;
+    let _ = path.push(first);
+    let mut at = first;
     for _ in 0..n {
         let mut best: Option<(f64, usize)> = None;
         for (t, _) in visited[..n].iter().enumerate().filter(|(_, v)| !**v) {
-            let c = legs.cost(t as u16, at);
+            let c = if backward {
+                legs.cost(t as u16, at)
+            } else {
+                legs.cost(at, t as u16)
+            };
             match best {
                 Some((b, _)) if c >= b => {}
                 _ => best = Some((c, t)),
@@ -228,8 +224,10 @@ fn nearest_backward(legs: &Legs<'_, '_>) -> NodePath {
         let _ = path.push(t as u16);
         at = t as u16;
     }
-    let _ = path.push(n as u16);
-    path.reverse();
+    let _ = path.push(last);
+    if backward {
+        path.reverse();
+    }
     path
 }
 
