@@ -23,7 +23,7 @@ use planner_core::zones::ZoneIndex;
 use serde::Serialize;
 
 use crate::judge::{judge, Verdict};
-use crate::scip::{Scip, ScipError};
+use crate::scip::{Scip, ScipError, ScipOutcome};
 use crate::trajectory::{CameraShot, Sample, Trajectory};
 
 /// The samples of a P2 solution: one per step `t = 0..=T`, with the input `u_t` held from it
@@ -301,16 +301,20 @@ fn min_mission_time_scip(
         });
         progress(&mt.attempts[mt.attempts.len() - 1]);
         match (status, found) {
-            (HorizonStatus::Feasible, Some(r)) => {
-                let offset = p2.objective_offset();
+            // Feasible means SCIP returned a solution.
+            (
+                HorizonStatus::Feasible,
+                Some(ScipOutcome {
+                    solution: Some(x),
+                    dual_bound,
+                    ..
+                }),
+            ) => {
                 mt.steps = Some(steps);
-                let polished = match r.solution.as_deref() {
-                    Some(x) => polish(&p2, x, settings)?,
-                    None => None,
-                };
-                mt.solution = polished.map(|x| p2.read_solution(&x));
+                mt.solution = polish(&p2, &x, settings)?.map(|x| p2.read_solution(&x));
+                let best_bound = dual_bound + p2.objective_offset();
                 mt.problem = Some(p2);
-                return Ok((mt, Some(r.dual_bound + offset)));
+                return Ok((mt, Some(best_bound)));
             }
             (HorizonStatus::Unsettled, _) => mt.proven = false,
             _ => {}
