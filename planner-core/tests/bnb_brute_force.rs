@@ -358,6 +358,18 @@ impl Clock for TickingClock {
     }
 }
 
+/// A clock whose k-th read is k(k+1)/2 milliseconds: every node takes a millisecond longer
+/// than the one before.
+struct SlowingClock(Cell<u64>);
+
+impl Clock for SlowingClock {
+    fn now(&self) -> Duration {
+        let k = self.0.get();
+        self.0.set(k + 1);
+        Duration::from_millis(k * (k + 1) / 2)
+    }
+}
+
 const CLOCK: FixedClock = FixedClock(Duration::ZERO);
 
 /// Checks an outcome against the enumeration of the same instance.
@@ -640,6 +652,44 @@ fn a_deadline_during_the_search_stops_it() {
         }
     ));
     assert_eq!(out.elapsed, Duration::from_millis(5));
+}
+
+#[test]
+fn a_node_that_would_end_past_the_deadline_is_not_started() {
+    let inst = (0..40)
+        .map(|seed| Instance::random(&mut Rng(seed)))
+        .max_by_key(|i| i.binary.iter().filter(|&&b| b).count())
+        .expect("some");
+    let (miqp, _, _) = inst.to_miqp();
+    let settings = BnbSettings {
+        rounding_interval: 0,
+        ..BnbSettings::default()
+    };
+    let mut bnb = BranchAndBound::new(&miqp, settings).expect("solver");
+    assert!(bnb.solve(None, &CLOCK, &LIMITS).nodes > 4);
+
+    // Reads at 0 (the start), 1, 3, 6, 10 ms. Before the node that would start at 6 the
+    // slowest took 3 ms, so it would end by 9 <= 11 and is started; before the one at 10
+    // the slowest took 4 ms, 14 > 11, so the search stops there. A read against the deadline
+    // alone would have started that fourth node (10 < 11) and ended it at 15.
+    let clock = SlowingClock(Cell::new(0));
+    let limits = Limits {
+        deadline: Some(Duration::from_millis(11)),
+        ..LIMITS
+    };
+    let out = bnb.solve(None, &clock, &limits);
+    assert_eq!(out.nodes, 3);
+    assert!(matches!(
+        out.status,
+        Status::StoppedWithIncumbent {
+            reason: StopReason::Deadline,
+            ..
+        } | Status::StoppedWithoutIncumbent {
+            reason: StopReason::Deadline
+        }
+    ));
+    // The last read, after the stop, is the sixth: 15 ms.
+    assert_eq!(out.elapsed, Duration::from_millis(15));
 }
 
 #[test]

@@ -14,10 +14,13 @@
 //!   branching and the preferred child. A rolling-horizon window ([`crate::window::Window`])
 //!   is one; with it the anchor window of docs/design.md §9 is proven optimal in 7 to 11 nodes
 //!   instead of thousands.
-//! - **Node selection.** Depth-first while there is no incumbent, taking first the child the
-//!   structure prefers (by default the side the relaxation value rounds to), so a dive finds a
-//!   first incumbent within one path; best-bound once there is one (ties: the newest node, so
-//!   equal-bound children keep diving). When the node pool has no more free slots than there
+//! - **Node selection.** Depth-first until the search has found an incumbent of its own,
+//!   taking first the child the structure prefers (by default the side the relaxation value
+//!   rounds to), so a dive finds a first incumbent within one path; best-bound from then on
+//!   (ties: the newest node, so equal-bound children keep diving). A caller's incumbent prunes
+//!   from the start but does not end the dive: a window's is the shifted previous plan, and a
+//!   window stopped by its deadline while best-bound had only that to fly (paper-q09 flown:
+//!   0-4 windows of 96 flew an incumbent with the dive, 7 of 98 without). When the node pool has no more free slots than there
 //!   are binaries, the search goes back to depth-first, which needs at most one new slot per
 //!   level, until the open list has shrunk to half the pool. If a child still finds no slot
 //!   it is dropped and its bound kept, so the result is reported as not proven rather than
@@ -46,9 +49,10 @@
 //! - **Pruning and stopping.** A node is pruned when its bound is at least the incumbent minus
 //!   `max(abs_gap, rel_gap * |incumbent|)` ([`Limits`]), or when the structure's presolve
 //!   finds it infeasible; the search ends when the lowest open bound reaches the same cutoff,
-//!   the tree is empty, the node limit is hit, or the [`Clock`] passes the deadline. The clock
-//!   is read before each node, so a deadline is overrun by at most one node (one or two QP
-//!   solves).
+//!   the tree is empty, the node limit is hit, or the next node would end past the deadline.
+//!   The [`Clock`] is read before each node, and a node is not started when one as slow as
+//!   the slowest of the search so far would end past the deadline: a deadline is overrun
+//!   only by a node slower than every one before it.
 //! - **Relaxation failures.** `PrimalInfeasible` and `AlmostPrimalInfeasible` prune the node.
 //!   Any other non-solved status (`MaxIterations`, `NumericalError`, `InsufficientProgress`,
 //!   `DualInfeasible`, which bounded variables rule out, ...) drops the node but keeps its

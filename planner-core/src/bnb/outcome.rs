@@ -6,7 +6,7 @@ use core::time::Duration;
 /// Why a search stopped before it finished.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StopReason {
-    /// The clock passed [`Limits::deadline`](super::Limits::deadline).
+    /// The next node would have ended past [`Limits::deadline`](super::Limits::deadline).
     Deadline,
     /// [`Limits::max_nodes`](super::Limits::max_nodes) nodes were processed.
     NodeLimit,
@@ -64,6 +64,8 @@ pub struct Outcome {
     pub elapsed: Duration,
     pub(super) x: Vec<f64>,
     pub(super) has_solution: bool,
+    /// Whether the search itself improved on the caller's incumbent (or found one).
+    pub(super) found: bool,
 }
 
 impl Outcome {
@@ -79,6 +81,7 @@ impl Outcome {
             elapsed: Duration::ZERO,
             x: vec![0.0; n],
             has_solution: false,
+            found: false,
         }
     }
 

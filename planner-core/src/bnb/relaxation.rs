@@ -66,6 +66,7 @@ impl BranchAndBound {
             self.outcome.objective = objective;
             self.outcome.x.copy_from_slice(&self.candidate);
             self.outcome.has_solution = true;
+            self.outcome.found = true;
         }
         Some(objective)
     }

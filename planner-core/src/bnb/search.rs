@@ -5,6 +5,7 @@ use super::relaxation::{set_binary_bounds, Relaxation};
 use super::{BranchAndBound, Clock, Limits, NoStructure, Outcome, Status, StopReason, Structure};
 use crate::miqp::VarId;
 use core::cmp::Ordering;
+use core::time::Duration;
 
 /// What becomes of a node after its relaxation.
 #[derive(Clone, Copy, Debug)]
@@ -30,6 +31,29 @@ struct Branch {
     fractional: bool,
     /// Whether its relaxation value rounds to 1 (that child is explored first).
     up_first: bool,
+}
+
+/// The slowest step of the main loop so far (one node, one or two QP solves), from the clock
+/// read before each: a search with a deadline does not start a node that would end past it
+/// at this pace (docs/design.md §4, Deadline).
+#[derive(Clone, Copy, Debug, Default)]
+struct Pace {
+    /// When the clock was last read.
+    last: Option<Duration>,
+    /// The longest time between two reads.
+    slowest: Duration,
+}
+
+impl Pace {
+    /// Takes the clock's reading `now` and returns when the next node would end at the
+    /// slowest pace so far.
+    fn next_ends(&mut self, now: Duration) -> Duration {
+        if let Some(last) = self.last {
+            self.slowest = self.slowest.max(now.saturating_sub(last));
+        }
+        self.last = Some(now);
+        now + self.slowest
+    }
 }
 
 impl BranchAndBound {
@@ -67,12 +91,13 @@ impl BranchAndBound {
         }
         self.tree.reset();
 
+        let mut pace = Pace::default();
         let (status, lower) = loop {
-            // Depth-first until there is an incumbent (or while the pool is short), then
-            // best-bound.
-            self.tree.select_order(self.outcome.has_solution);
+            // Depth-first until the search has found an incumbent of its own (or while the
+            // pool is short), then best-bound.
+            self.tree.select_order(self.outcome.found);
             let lower = self.tree.lower_bound();
-            if let Some(status) = self.check_termination(lower, clock, limits) {
+            if let Some(status) = self.check_termination(lower, clock, limits, &mut pace) {
                 break (status, lower);
             }
             if let Some(slot) = self.tree.pop() {
@@ -98,6 +123,7 @@ impl BranchAndBound {
         if let Some(x) = incumbent.filter(|x| x.len() == self.candidate.len()) {
             self.candidate.copy_from_slice(x);
             self.consider_candidate();
+            self.outcome.found = false;
         }
     }
 
@@ -113,12 +139,22 @@ impl BranchAndBound {
 
     /// The status to end with, if the search is over: proven (no open node, or none below
     /// the cutoff), or stopped by the deadline or the node limit. The clock is read only when
-    /// the search is not yet proven and has a deadline.
-    fn check_termination(&self, lower: f64, clock: &impl Clock, limits: &Limits) -> Option<Status> {
+    /// the search is not yet proven and has a deadline; the deadline stops the search when
+    /// the next node, at the `pace` of the slowest so far, would end past it.
+    fn check_termination(
+        &self,
+        lower: f64,
+        clock: &impl Clock,
+        limits: &Limits,
+        pace: &mut Pace,
+    ) -> Option<Status> {
         let finished = self.tree.is_empty() || lower >= self.cutoff(limits);
         let stop = if finished {
             None
-        } else if limits.deadline.is_some_and(|d| clock.now() >= d) {
+        } else if limits
+            .deadline
+            .is_some_and(|d| pace.next_ends(clock.now()) > d)
+        {
             Some(StopReason::Deadline)
         } else if self.outcome.nodes >= limits.max_nodes {
             Some(StopReason::NodeLimit)

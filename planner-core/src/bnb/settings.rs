@@ -77,7 +77,8 @@ impl BnbSettings {
 /// Limits of one solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Limits {
-    /// Stop once the clock reads this or later.
+    /// Stop before a node that, as slow as the slowest of the search so far, would end
+    /// after the clock reads this.
     pub deadline: Option<Duration>,
     /// Stop after this many nodes.
     pub max_nodes: u64,
