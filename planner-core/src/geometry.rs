@@ -271,6 +271,49 @@ impl Cuboid {
         Cuboid::new(self.min.sup(&other.min), self.max.inf(&other.max)).ok()
     }
 
+    /// A point inside this cuboid and outside every one of `solids` (their boundaries count
+    /// as outside), if there is one, with room around it. Exact for boxes: the planes of the
+    /// solids' faces cut this cuboid into a grid of cells, each wholly inside or wholly
+    /// outside each solid, and the centre of the first cell no solid covers is returned.
+    /// Solids that do not overlap this cuboid are passed over; at most
+    /// [`MAX_SOLIDS`](crate::limits::MAX_SOLIDS) are counted (a mission has no more).
+    pub fn free_point(&self, solids: &[Cuboid]) -> Option<Point> {
+        const CUTS: usize = 2 + 2 * crate::limits::MAX_SOLIDS;
+        let overlapping = || {
+            solids
+                .iter()
+                .filter(|s| self.intersection(s).is_some())
+                .take(crate::limits::MAX_SOLIDS)
+        };
+        // Per axis, the cell walls: this cuboid's ends and the solids' faces between them.
+        let mut cuts: [Vec<f64, CUTS>; 3] = Default::default();
+        for (i, axis) in cuts.iter_mut().enumerate() {
+            let inner = overlapping()
+                .flat_map(|s| [s.min[i], s.max[i]])
+                .filter(|&c| c > self.min[i] && c < self.max[i]);
+            for c in [self.min[i], self.max[i]].into_iter().chain(inner) {
+                // Cannot fail: two ends and two faces per solid counted.
+                let _ = axis.push(c);
+            }
+            axis.sort_unstable_by(f64::total_cmp);
+        }
+        // The middle of each cell of positive width.
+        let mids = |a: &Vec<f64, CUTS>| {
+            a.windows(2)
+                .filter(|w| w[1] > w[0])
+                .map(|w| (w[0] + w[1]) / 2.0)
+                .collect::<Vec<f64, CUTS>>()
+        };
+        let (xs, ys, zs) = (mids(&cuts[0]), mids(&cuts[1]), mids(&cuts[2]));
+        let (ys, zs) = (&ys, &zs);
+        xs.iter()
+            .flat_map(|&x| {
+                ys.iter()
+                    .flat_map(move |&y| zs.iter().map(move |&z| Point::new(x, y, z)))
+            })
+            .find(|p| overlapping().all(|s| !s.contains(p)))
+    }
+
     /// Euclidean distance from `p` to the closed cuboid (zero inside).
     pub fn distance(&self, p: &Point) -> f64 {
         let below = self.min - p;
@@ -385,6 +428,38 @@ impl<const N: usize> Compound<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// A box with integer corners in `[0, 6]^3`.
+    fn integer_box() -> impl Strategy<Value = Cuboid> {
+        let side = || (0..6i32).prop_flat_map(|lo| (Just(lo), lo + 1..=6));
+        (side(), side(), side()).prop_map(|((x0, x1), (y0, y1), (z0, z1))| {
+            let p = |x: i32, y: i32, z: i32| Point::new(f64::from(x), f64::from(y), f64::from(z));
+            Cuboid::new(p(x0, y0, z0), p(x1, y1, z1)).unwrap()
+        })
+    }
+
+    proptest! {
+        /// Against brute force: with integer corners every unit cell of `[0, 6]^3` is wholly
+        /// inside or outside each solid, so a free point exists exactly when some unit cell's
+        /// centre is outside all of them.
+        #[test]
+        fn a_free_point_is_found_exactly_when_one_exists(
+            region in integer_box(),
+            solids in proptest::collection::vec(integer_box(), 0..6),
+        ) {
+            let covered = |p: &Point| solids.iter().any(|s| s.contains(p));
+            let exists = (0..6).any(|x| (0..6).any(|y| (0..6).any(|z| {
+                let p = Point::new(f64::from(x), f64::from(y), f64::from(z)).add_scalar(0.5);
+                region.contains(&p) && !covered(&p)
+            })));
+            let found = region.free_point(&solids);
+            prop_assert_eq!(found.is_some(), exists);
+            if let Some(p) = found {
+                prop_assert!(region.contains(&p) && !covered(&p), "{:?}", p);
+            }
+        }
+    }
 
     fn unit_box() -> Cuboid {
         Cuboid::new(Point::new(0.0, 0.0, 0.0), Point::new(2.0, 4.0, 6.0)).unwrap()

@@ -10,6 +10,8 @@ pub const MAX_OBJECTS: usize = 4;
 pub const MAX_OBSTACLES: usize = 8;
 /// Cuboids that make one compound obstacle.
 pub const MAX_OBSTACLE_PARTS: usize = 4;
+/// Solid cuboids in one mission: every obstacle part and every object of interest.
+pub const MAX_SOLIDS: usize = MAX_OBSTACLES * MAX_OBSTACLE_PARTS + MAX_OBJECTS;
 /// Faces searched on one object (a cuboid has six).
 pub const MAX_FACES: usize = 6;
 /// Zones built around one object (the paper's evaluation uses three).

@@ -414,6 +414,37 @@ fn start_goal_and_objective_fields() {
     }
     let wall = edit(OBSTACLE, start, "position_m = [255.0, 65.0, 30.0]");
     assert_refused(&wall, &["start.position_m: lies inside `wall`"]);
+
+    // A goal with no free point: inside the building, or covered by two blocks together.
+    // The paper's vehicle keeps 0.5 + 5.33 m from every solid.
+    let goal = "min = [250.0, 100.0, 0.0]\nmax = [270.0, 120.0, 20.0]";
+    let inside = edit(
+        PAPER,
+        goal,
+        "min = [240.0, 190.0, 0.0]\nmax = [260.0, 210.0, 20.0]",
+    );
+    assert_refused(&inside, &["goal: lies inside `building`"]);
+    let blocks = |west_max_x: f64| {
+        edit(
+            PAPER,
+            "[start]",
+            &format!(
+                "[[obstacles]]\nname = \"west block\"\n\
+                 parts = [{{ min = [245.0, 95.0, 0.0], max = [{west_max_x}, 125.0, 30.0] }}]\n\
+                 [[obstacles]]\nname = \"east block\"\n\
+                 parts = [{{ min = [260.0, 95.0, 0.0], max = [275.0, 125.0, 30.0] }}]\n[start]"
+            ),
+        )
+    };
+    assert_refused(
+        &blocks(260.0),
+        &["goal: lies inside `west block` and 1 more obstacles or objects together"],
+    );
+    // A gap of 12 m between the blocks, wider than the 11.66 m they grow by: the goal has
+    // free room between them and is accepted.
+    if let Err(e) = Mission::from_toml_str(&blocks(248.0)) {
+        panic!("a goal with room between two blocks was refused: {e}");
+    }
     assert!(matches!(
         Mission::from_toml_str("not toml ="),
         Err(LoadError::Parse(_))

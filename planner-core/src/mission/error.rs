@@ -66,6 +66,18 @@ pub enum Problem {
     /// Inside this obstacle or object, inflated by the vehicle radius and margin.
     #[error("lies inside `{0}` (inflated by the vehicle radius and safety margin)")]
     InsideObstacle(Name),
+    /// Covered by several obstacles and objects together, each inflated by the vehicle
+    /// radius and margin: no point of it is free.
+    #[error(
+        "lies inside `{first}` and {others} more obstacles or objects together (inflated by \
+         the vehicle radius and safety margin): no point of it is free"
+    )]
+    InsideObstacles {
+        /// The first obstacle or object that meets it.
+        first: Name,
+        /// How many more meet it (a mission has at most `MAX_SOLIDS`, 36).
+        others: u8,
+    },
     /// The largest upward force does not exceed gravity `m g`.
     #[error(
         "the vehicle cannot hover: largest upward force {max_n} N does not exceed \

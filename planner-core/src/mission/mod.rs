@@ -32,7 +32,7 @@ pub use upload::UploadError;
 use crate::camera::Camera;
 use crate::dynamics::{Bounds3, Dynamics, State};
 use crate::geometry::{Compound, Cuboid, CuboidError, FaceDir, Point};
-use crate::limits::{MAX_FACES, MAX_HORIZON_STEPS, MAX_OBSTACLE_PARTS, MAX_ZONES};
+use crate::limits::{MAX_FACES, MAX_HORIZON_STEPS, MAX_OBSTACLE_PARTS, MAX_SOLIDS, MAX_ZONES};
 use crate::zones::{quantised_specs, Zone, ZoneBuilder, ZoneError, ZoneIndex, ZoneSpec};
 
 /// An object of interest: at least one of its zones guarantees its `Q`.
@@ -225,18 +225,24 @@ impl Mission {
                 },
             ));
         }
+        // What the vehicle's centre must stay out of (O_1, O_2), with the solids' names.
         let clearance = v.radius_m + v.safety_margin_m;
-        let solids = obstacles
+        let mut solids: Vec<Cuboid, MAX_SOLIDS> = Vec::new();
+        let mut names: Vec<Name, MAX_SOLIDS> = Vec::new();
+        let parts = obstacles
             .iter()
             .flat_map(|o| o.shape.parts.iter().map(move |c| (&o.name, *c)))
             .chain(objects.iter().map(|o| (&o.name, o.cuboid)));
-        for (name, c) in solids {
-            if c.inflated(clearance).contains(&start.position_m) {
-                return Err(MissionError::at(
-                    "start.position_m",
-                    Problem::InsideObstacle(name.clone()),
-                ));
-            }
+        for (name, c) in parts {
+            // Cannot fail: the obstacles' parts and the objects are within MAX_SOLIDS.
+            let _ = solids.push(c.inflated(clearance));
+            let _ = names.push(name.clone());
+        }
+        if let Some(i) = solids.iter().position(|c| c.contains(&start.position_m)) {
+            return Err(MissionError::at(
+                "start.position_m",
+                Problem::InsideObstacle(names[i].clone()),
+            ));
         }
 
         let region = cuboid(
@@ -246,8 +252,28 @@ impl Mission {
                 max: s.goal.max,
             },
         )?;
-        if region.intersection(&envelope).is_none() {
+        let Some(reachable) = region.intersection(&envelope) else {
             return Err(MissionError::at("goal", Problem::OutsideEnvelope));
+        };
+        if reachable.free_point(&solids).is_none() {
+            // Covered: by one solid alone, or by several together.
+            let covering = || {
+                solids
+                    .iter()
+                    .zip(&names)
+                    .filter(|(c, _)| reachable.intersection(c).is_some())
+            };
+            let problem = match covering().find(|(c, _)| c.encloses(&reachable)) {
+                Some((_, name)) => Problem::InsideObstacle(name.clone()),
+                None => Problem::InsideObstacles {
+                    first: covering()
+                        .map(|(_, n)| n.clone())
+                        .next()
+                        .unwrap_or_default(),
+                    others: u8::try_from(covering().count().saturating_sub(1)).unwrap_or(u8::MAX),
+                },
+            };
+            return Err(MissionError::at("goal", problem));
         }
         let [earliest, latest] = s.goal.window_steps.unwrap_or([1, s.horizon_steps]);
         if earliest < 1 || earliest > latest || latest > s.horizon_steps {
