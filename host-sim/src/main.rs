@@ -14,10 +14,51 @@ use host_sim::zones_report::ZonesReport;
 use indicatif::{ProgressBar, ProgressStyle};
 use planner_core::mission::Mission;
 
+/// The exit status of every command, as `--help` and README.md give it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Exit {
+    /// Done; a flight (or a plan) was judged and its verdict passed.
+    Passed = 0,
+    /// A flight (or a plan) was judged and its verdict failed.
+    Failed = 1,
+    /// The input was refused: the mission at load (the message names the field), or the
+    /// command line.
+    Refused = 2,
+    /// The mission was accepted but not flown to a verdict: no route, no plan, a planner,
+    /// link or onboard error, or the outputs could not be written.
+    CannotFly = 3,
+}
+
+/// The table of [`Exit`], for `--help`.
+const EXIT_CODES: &str = "Exit codes, for every command:
+  0  passed: a flight or plan was judged and passed (zones: printed)
+  1  failed: a flight or plan was judged and failed
+  2  refused: the mission at load (the message names the field), or the command line
+  3  cannot fly: the mission was accepted but not flown to a verdict (no route, no plan,
+     a planner, link or onboard error, outputs not written)";
+
+impl From<Exit> for ExitCode {
+    fn from(exit: Exit) -> Self {
+        ExitCode::from(exit as u8)
+    }
+}
+
+impl Exit {
+    /// The status of a judged flight.
+    fn of_verdict(passed: bool) -> Self {
+        if passed {
+            Exit::Passed
+        } else {
+            Exit::Failed
+        }
+    }
+}
+
 #[derive(Parser)]
 #[command(
     version,
-    about = "searchplan's simulator of the flight controller and vehicle"
+    about = "searchplan's simulator of the flight controller and vehicle",
+    after_help = EXIT_CODES
 )]
 struct Cli {
     #[command(subcommand)]
@@ -28,6 +69,7 @@ struct Cli {
 enum Command {
     /// Print, per object and zone, the distance, depth, cell size, cube count and guaranteed
     /// p_d, and which zones meet the object's Q.
+    #[command(after_help = EXIT_CODES)]
     Zones {
         /// The mission file (TOML).
         mission: PathBuf,
@@ -37,6 +79,7 @@ enum Command {
     },
     /// Fly a mission on the nominal model (no IPC) with the rolling-horizon planner, judge it
     /// and write report.json, trajectory.csv and plots.
+    #[command(after_help = EXIT_CODES)]
     Plan {
         /// The mission file (TOML).
         mission: PathBuf,
@@ -77,7 +120,8 @@ enum Command {
     },
     /// Fly a mission as the flight controller and vehicle against the onboard process over
     /// iceoryx2 (lock-step by default), judge it and write report.json (with a "link"
-    /// section), trajectory.csv and plots. Exit code 0 only when the verdict passed.
+    /// section), trajectory.csv and plots.
+    #[command(after_help = EXIT_CODES)]
     Fly(Box<FlyArgs>),
 }
 
@@ -154,15 +198,19 @@ fn parse_vec3(text: &str) -> Result<[f64; 3], String> {
     <[f64; 3]>::try_from(parts).map_err(|_| "expected X,Y,Z".to_owned())
 }
 
-fn load(path: &PathBuf) -> Result<Mission, ExitCode> {
+fn load(path: &PathBuf) -> Result<Mission, Exit> {
     Mission::load(path).map_err(|e| {
         eprintln!("host-sim: {}: {e}", path.display());
-        ExitCode::from(2)
+        Exit::Refused
     })
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // clap exits 2 on a refused command line itself.
+    run(Cli::parse()).into()
+}
+
+fn run(cli: Cli) -> Exit {
     match cli.command {
         Command::Plan {
             mission,
@@ -184,7 +232,17 @@ fn main() -> ExitCode {
             if reference {
                 let settings = planner_core::reference::MinTimeSettings::for_mission(&mission);
                 let summary = host_sim::reference::run(&mission, &settings, solver, &out);
-                return printed(summary.map(|r| r.summary()), &out);
+                // No feasible horizon: no plan, so nothing was flown to a verdict.
+                return printed(
+                    summary.map(|r| {
+                        let exit = r
+                            .verdict
+                            .as_ref()
+                            .map_or(Exit::CannotFly, |v| Exit::of_verdict(v.passed));
+                        (r.summary(), exit)
+                    }),
+                    &out,
+                );
             }
             let mut settings = FlightSettings::for_mission(&mission);
             settings.horizon.window.steps = window_steps;
@@ -199,7 +257,11 @@ fn main() -> ExitCode {
                 settings.max_steps = steps;
             }
             settings.rehearse = !no_rehearsal;
-            printed(plan(&mission, &settings, &out).map(|r| r.summary()), &out)
+            printed(
+                plan(&mission, &settings, &out)
+                    .map(|r| (r.summary(), Exit::of_verdict(r.verdict.passed))),
+                &out,
+            )
         }
         Command::Fly(args) => fly_command(*args),
         Command::Zones { mission, json } => {
@@ -213,13 +275,13 @@ fn main() -> ExitCode {
                     Ok(text) => println!("{text}"),
                     Err(e) => {
                         eprintln!("host-sim: cannot write JSON: {e}");
-                        return ExitCode::FAILURE;
+                        return Exit::CannotFly;
                     }
                 }
             } else {
                 print!("{}", report.to_text());
             }
-            ExitCode::SUCCESS
+            Exit::Passed
         }
     }
 }
@@ -246,23 +308,25 @@ fn plan(
 }
 
 /// Prints a planned flight's summary and where its files are, or the error.
-fn printed(summary: Result<String, Box<dyn std::error::Error>>, out: &std::path::Path) -> ExitCode {
+fn printed(
+    summary: Result<(String, Exit), Box<dyn std::error::Error>>,
+    out: &std::path::Path,
+) -> Exit {
     match summary {
-        Ok(text) => {
+        Ok((text, exit)) => {
             print!("{text}");
             println!("  written to {}", out.display());
-            ExitCode::SUCCESS
+            exit
         }
         Err(e) => {
             eprintln!("host-sim: {e}");
-            ExitCode::FAILURE
+            Exit::CannotFly
         }
     }
 }
 
-/// `host-sim fly`: rehearses, flies, judges, writes and prints; success only when the
-/// verdict passed.
-fn fly_command(args: FlyArgs) -> ExitCode {
+/// `host-sim fly`: rehearses, flies, judges, writes and prints.
+fn fly_command(args: FlyArgs) -> Exit {
     let mission = match load(&args.mission) {
         Ok(m) => m,
         Err(code) => return code,
@@ -274,7 +338,7 @@ fn fly_command(args: FlyArgs) -> ExitCode {
             Ok(r) => Some(r),
             Err(e) => {
                 eprintln!("host-sim: {e}");
-                return ExitCode::from(3);
+                return Exit::CannotFly;
             }
         }
     };
@@ -324,15 +388,11 @@ fn fly_command(args: FlyArgs) -> ExitCode {
         Ok(report) => {
             print!("{}", report.summary());
             println!("  written to {}", out.display());
-            if report.verdict.passed {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::FAILURE
-            }
+            Exit::of_verdict(report.verdict.passed)
         }
         Err(e) => {
             eprintln!("host-sim: {e}");
-            ExitCode::from(3)
+            Exit::CannotFly
         }
     }
 }

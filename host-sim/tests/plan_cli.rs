@@ -7,7 +7,7 @@ use planner_core::mission::Mission;
 
 mod support;
 
-use support::{plan, ROOT};
+use support::{plan, plan_exiting, ROOT};
 
 #[test]
 fn one_face_from_the_side_is_searched_without_collision_and_ends_in_the_goal() {
@@ -48,11 +48,12 @@ fn one_face_from_the_side_is_searched_without_collision_and_ends_in_the_goal() {
 
 #[test]
 fn a_goal_no_path_reaches_in_time_ends_with_a_verdict_not_a_hang() {
-    // Two steps of flight: the search cannot finish; the run ends and says so.
-    let (out, _, report) = plan(
+    // Two steps of flight: the search cannot finish; the run ends and says so (exit 1).
+    let (out, _, report) = plan_exiting(
         "missions/paper-q09.toml",
         &["--max-steps", "2"],
         "host-sim-plan-short",
+        1,
     );
     std::fs::remove_dir_all(&out).unwrap();
     assert_eq!(report["verdict"]["all_faces_searched"], false);

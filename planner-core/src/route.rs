@@ -14,7 +14,7 @@
 //! Needs no solver; it allocates (feature `std`).
 
 use crate::geometry::{Cuboid, FaceDir};
-use crate::mission::Mission;
+use crate::mission::{Mission, Name};
 use crate::sequence::{SequenceError, SequenceProblem};
 use crate::travel::{Airspace, TravelModel};
 use crate::zones::ZoneIndex;
@@ -44,9 +44,26 @@ pub struct Route {
 /// Why no route could be planned.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RouteError {
-    /// No zone of this object guarantees its `Q` from regions a path can reach.
-    #[error("object {0}: no zone guarantees Q from regions outside the inflated solids")]
-    NoUsableZone(usize),
+    /// No zone of this object that guarantees its `Q` has every region where the vehicle can
+    /// be (validation has checked that one guarantees it).
+    #[error(
+        "objects[{object}] `{name}`: no zone that guarantees its Q has every region where the \
+         vehicle can be{}",
+        blocked.map(|(z, face)| format!(
+            "; zone {}'s on the {} face lies inside an obstacle or object (inflated by the \
+             vehicle radius and safety margin)",
+            z.0 + 1,
+            face.name()
+        )).unwrap_or_default()
+    )]
+    NoUsableZone {
+        /// The object's index in the mission.
+        object: usize,
+        /// Its name.
+        name: Name,
+        /// The first region found inside a solid: its zone and the face it searches.
+        blocked: Option<(ZoneIndex, FaceDir)>,
+    },
     /// The sequencing refused the targets.
     #[error("sequencing: {0:?}")]
     Sequence(#[source] SequenceError),
@@ -73,6 +90,7 @@ pub fn plan_route_priced(mission: &Mission, model: TravelModel) -> Result<Route,
     let mut targets: Vec<RouteTarget> = Vec::new();
     for (i, object) in mission.objects.iter().enumerate() {
         let mut best: Option<(f64, ZoneIndex, Vec<RouteTarget>)> = None;
+        let mut blocked = None;
         for zone in mission.zones(object).iter().filter(|z| z.meets_q) {
             let cubes: Option<Vec<RouteTarget>> = zone
                 .cubes
@@ -80,8 +98,11 @@ pub fn plan_route_priced(mission: &Mission, model: TravelModel) -> Result<Route,
                 .map(|c| {
                     let region = c.interior?;
                     // A region wholly inside an inflated solid cannot be visited.
-                    let blocked = solids.iter().any(|s| s.encloses(&region));
-                    (!blocked).then_some(RouteTarget {
+                    let inside = solids.iter().any(|s| s.encloses(&region));
+                    if inside && blocked.is_none() {
+                        blocked = Some((zone.index, c.face));
+                    }
+                    (!inside).then_some(RouteTarget {
                         object: i,
                         face: c.face,
                         region,
@@ -95,7 +116,11 @@ pub fn plan_route_priced(mission: &Mission, model: TravelModel) -> Result<Route,
                 best = Some((time, zone.index, cubes));
             }
         }
-        let (_, zone, cubes) = best.ok_or(RouteError::NoUsableZone(i))?;
+        let (_, zone, cubes) = best.ok_or_else(|| RouteError::NoUsableZone {
+            object: i,
+            name: object.name.clone(),
+            blocked,
+        })?;
         zones.push(zone);
         targets.extend(cubes);
     }
@@ -144,6 +169,17 @@ mod tests {
         assert_eq!(e.to_string(), "sequencing: NotFinite");
         let source = e.source().expect("a source");
         assert_eq!(source.to_string(), "a coordinate is NaN or infinite");
-        assert!(RouteError::NoUsableZone(2).source().is_none());
+        let e = RouteError::NoUsableZone {
+            object: 2,
+            name: "tower".try_into().unwrap(),
+            blocked: Some((ZoneIndex(0), FaceDir::West)),
+        };
+        assert!(e.source().is_none());
+        assert!(
+            e.to_string().starts_with("objects[2] `tower`: every zone")
+                && e.to_string()
+                    .contains("zone 1's on the west face lies inside"),
+            "{e}"
+        );
     }
 }

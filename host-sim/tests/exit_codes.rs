@@ -1,0 +1,88 @@
+//! One exit-code table for every command (`host-sim --help`): 0 passed, 1 verdict failed,
+//! 2 refused, 3 cannot fly. Each code is reached here from a mission a user could write; 0
+//! and 1 of `plan` are in plan_cli.rs, of `fly` in the workspace's tests/.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn host_sim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .args(args)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
+        .output()
+        .expect("host-sim runs")
+}
+
+/// paper-q09 with `from` replaced by `to`, written to a fresh file.
+fn mission(tag: &str, from: &str, to: &str) -> PathBuf {
+    let text = include_str!("../../missions/paper-q09.toml");
+    assert!(text.contains(from), "no `{from}` in paper-q09");
+    let dir = std::env::temp_dir().join(format!("host-sim-exit-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("mission.toml");
+    std::fs::write(&path, text.replacen(from, to, 1)).unwrap();
+    path
+}
+
+fn assert_exit(out: &Output, code: i32, message: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "{err}");
+    assert!(err.contains(message), "`{err}` does not name `{message}`");
+}
+
+#[test]
+fn a_goal_inside_the_building_is_refused_by_every_command() {
+    let path = mission(
+        "goal",
+        "min = [250.0, 100.0, 0.0]\nmax = [270.0, 120.0, 20.0]",
+        "min = [240.0, 190.0, 0.0]\nmax = [260.0, 210.0, 20.0]",
+    );
+    let file = path.to_str().unwrap();
+    let out = std::env::temp_dir().join(format!("host-sim-exit-out-{}", std::process::id()));
+    let out = out.to_str().unwrap();
+    for command in ["zones", "plan", "fly"] {
+        let args: &[&str] = match command {
+            "zones" => &["zones", file],
+            _ => &[command, file, "--out", out],
+        };
+        assert_exit(&host_sim(args), 2, "goal: lies inside `building`");
+    }
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+}
+
+#[test]
+fn an_object_whose_zones_are_walled_in_cannot_be_flown() {
+    // A scaffold around the building holds every zone region of it; the start and the goal
+    // are outside. Accepted at load, no route: `plan` and `fly` end before any flight.
+    let path = mission(
+        "walled",
+        "[start]",
+        "[[obstacles]]\nname = \"scaffold\"\n\
+         parts = [{ min = [150.0, 150.0, 0.0], max = [360.0, 270.0, 100.0] }]\n[start]",
+    );
+    let file = path.to_str().unwrap();
+    let out = std::env::temp_dir().join(format!("host-sim-exit-out2-{}", std::process::id()));
+    let out = out.to_str().unwrap();
+    for command in ["plan", "fly"] {
+        assert_exit(
+            &host_sim(&[command, file, "--out", out]),
+            3,
+            "objects[0] `building`: no zone that guarantees its Q",
+        );
+    }
+    assert_eq!(host_sim(&["zones", file]).status.code(), Some(0));
+    std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
+}
+
+#[test]
+fn a_refused_command_line_exits_2_and_help_gives_the_table() {
+    assert_exit(&host_sim(&["plan"]), 2, "<MISSION>");
+    for args in [&["--help"][..], &["plan", "--help"], &["fly", "--help"]] {
+        let help = host_sim(args);
+        assert!(help.status.success());
+        let text = String::from_utf8(help.stdout).unwrap();
+        for line in ["0  passed", "1  failed", "2  refused", "3  cannot fly"] {
+            assert!(text.contains(line), "{args:?}: no `{line}` in\n{text}");
+        }
+    }
+}
