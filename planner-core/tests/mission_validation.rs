@@ -114,6 +114,12 @@ fn vehicle_fields() {
             &["vehicle.drag: must lie in [0, 0.99], got 1.5"],
         ),
         (
+            "drag = 0.2",
+            "drag = 1e300",
+            // Readable, not 301 digits.
+            &["vehicle.drag: must lie in [0, 0.99], got 1.000e300"],
+        ),
+        (
             "dt_s = 1.0",
             "dt_s = 0.0",
             &["vehicle.dt_s: must be positive, got 0"],
@@ -274,11 +280,15 @@ fn object_fields() {
             r#"faces = ["west", "east", "south", "north", "top", "bottom", "top"]"#,
             &["more than 6 entries: the planner's capacity MAX_FACES is 6"],
         ),
-        ("q = 0.9", "q = 0.0", &["objects[0].q: must lie in"]),
+        (
+            "q = 0.9",
+            "q = 0.0",
+            &["objects[0].q: must lie in (0, 1], got 0"],
+        ),
         (
             "q = 0.9",
             "q = 1.5",
-            &["objects[0].q: must lie in", "got 1.5"],
+            &["objects[0].q: must lie in (0, 1], got 1.5"],
         ),
         (
             "q = 0.9",

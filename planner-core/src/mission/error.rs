@@ -35,17 +35,27 @@ pub enum Problem {
     #[error("must be a finite number")]
     NotFinite,
     /// Must be greater than zero.
-    #[error("must be positive, got {0}")]
+    #[error("must be positive, got {}", Num(*.0))]
     NotPositive(f64),
     /// Must be zero or more.
-    #[error("must not be negative, got {0}")]
+    #[error("must not be negative, got {}", Num(*.0))]
     Negative(f64),
     /// Must lie in `[min, max]`.
-    #[error("must lie in [{min}, {max}], got {value}")]
+    #[error("must lie in [{}, {}], got {}", Num(*min), Num(*max), Num(*value))]
     OutOfRange {
         /// The value given.
         value: f64,
         /// Smallest allowed.
+        min: f64,
+        /// Largest allowed.
+        max: f64,
+    },
+    /// Must lie in `(min, max]`: above `min`, at most `max`.
+    #[error("must lie in ({}, {}], got {}", Num(*min), Num(*max), Num(*value))]
+    OutOfRangeAbove {
+        /// The value given.
+        value: f64,
+        /// The bound it must exceed.
         min: f64,
         /// Largest allowed.
         max: f64,
@@ -141,6 +151,21 @@ pub enum Problem {
     /// Both weights are zero: nothing to optimise.
     #[error("w_time and w_energy are both zero")]
     NoObjective,
+}
+
+/// A number as a message prints it: as Rust does (the shortest text that reads back the
+/// same) unless that is long, then in scientific notation with four significant digits.
+struct Num(f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let v = self.0;
+        if v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
+            write!(f, "{v:.3e}")
+        } else {
+            write!(f, "{v}")
+        }
+    }
 }
 
 impl MissionError {

@@ -485,7 +485,17 @@ fn validate_object(
             ));
         }
     }
-    in_range(format_args!("objects[{i}].q"), o.q, f64::MIN_POSITIVE, 1.0)?;
+    let q = finite(format_args!("objects[{i}].q"), o.q)?;
+    if !(q > 0.0 && q <= 1.0) {
+        return Err(MissionError::at(
+            format_args!("objects[{i}].q"),
+            Problem::OutOfRangeAbove {
+                value: q,
+                min: 0.0,
+                max: 1.0,
+            },
+        ));
+    }
     let builder = ZoneBuilder {
         object: &c,
         faces: &o.faces,
