@@ -425,6 +425,26 @@ fn start_goal_and_objective_fields() {
     let wall = edit(OBSTACLE, start, "position_m = [255.0, 65.0, 30.0]");
     assert_refused(&wall, &["start.position_m: lies inside `wall`"]);
 
+    // A building 90 m tall under a 100 m ceiling: its top cannot be searched from below
+    // the ceiling, its sides can. The refusal names the top, not only the best p_d.
+    let tall = edit(
+        &edit(
+            PAPER,
+            "max = [285.0, 240.0, 60.0]",
+            "max = [285.0, 240.0, 90.0]",
+        ),
+        r#"faces = ["west", "east", "south", "north"]"#,
+        r#"faces = ["west", "east", "south", "north", "top"]"#,
+    );
+    assert_refused(
+        &tall,
+        &[
+            "objects[0].q: no zone guarantees Q = 0.9",
+            "no zone has a region for every cell of the top face",
+            "the other faces together reach 0.900",
+        ],
+    );
+
     // A goal with no free point: inside the building, or covered by two blocks together.
     // The paper's vehicle keeps 0.5 + 5.33 m from every solid.
     let goal = "min = [250.0, 100.0, 0.0]\nmax = [270.0, 120.0, 20.0]";

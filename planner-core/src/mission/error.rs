@@ -119,16 +119,24 @@ pub enum Problem {
     /// Neither `zones` nor `zone_count` is given.
     #[error("give `zones` (a table) or `zone_count` (quantised p_d)")]
     ZonesMissing,
-    /// No zone guarantees the required `Q` from regions inside the flight envelope.
+    /// No zone guarantees the required `Q` from regions inside the flight envelope; `face`
+    /// is the searched face that holds the guarantee down most.
     #[error(
-        "no zone guarantees Q = {q} from inside the flight envelope (the best \
-         guarantees p_d = {best:.3})"
+        "no zone guarantees Q = {q} from inside the flight envelope (the best guarantees \
+         p_d = {best:.3}){}",
+        Limiting { face: *face, face_best: *face_best, others_best: *others_best }
     )]
     NoZoneMeetsQ {
         /// The required `Q`.
         q: f64,
         /// The best probability any zone guarantees.
         best: f64,
+        /// The searched face whose best zone guarantees least.
+        face: FaceDir,
+        /// The best that face alone allows.
+        face_best: f64,
+        /// The best the other searched faces allow together (none if it is the only one).
+        others_best: Option<f64>,
     },
     /// A fixed capacity is exceeded.
     #[error("more than {max} needed: the planner's capacity {limit} is {max}")]
@@ -164,6 +172,40 @@ impl fmt::Display for Num {
             write!(f, "{v:.3e}")
         } else {
             write!(f, "{v}")
+        }
+    }
+}
+
+/// The clause of [`Problem::NoZoneMeetsQ`] that names the face holding the guarantee down,
+/// when one does (and says why, when no region of it can be flown to).
+struct Limiting {
+    face: FaceDir,
+    face_best: f64,
+    others_best: Option<f64>,
+}
+
+impl fmt::Display for Limiting {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = self.face.name();
+        match self.others_best {
+            Some(others) if others <= self.face_best => Ok(()),
+            _ if self.face_best == 0.0 => write!(
+                f,
+                ": no zone has a region for every cell of the {name} face (a region must lie \
+                 inside the world less the vehicle radius, below the ceiling, with its whole \
+                 cell in view)"
+            ),
+            _ => write!(
+                f,
+                ": the {name} face allows at most p_d = {:.3}",
+                self.face_best
+            ),
+        }?;
+        match self.others_best {
+            Some(others) if others > self.face_best => {
+                write!(f, "; the other faces together reach {others:.3}")
+            }
+            _ => Ok(()),
         }
     }
 }

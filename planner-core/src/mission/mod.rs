@@ -496,27 +496,52 @@ fn validate_object(
             },
         ));
     }
-    let builder = ZoneBuilder {
-        object: &c,
-        faces: &o.faces,
-        camera,
-        q: o.q,
-        envelope,
+    // The best guarantee of any zone over `faces`, one zone at a time: a zone is large, and
+    // only its guarantee is kept.
+    let best_over = |faces: &[FaceDir]| -> Result<(f64, bool), MissionError> {
+        let builder = ZoneBuilder {
+            object: &c,
+            faces,
+            camera,
+            q: o.q,
+            envelope,
+        };
+        let (mut best, mut met) = (0.0_f64, false);
+        for (k, spec) in zone_specs.iter().enumerate() {
+            let zone = builder
+                .zone(ZoneIndex(k as u8), spec)
+                .map_err(|e| zone_error(format_args!("objects[{i}]"), e))?;
+            met |= zone.meets_q;
+            best = best.max(zone.p_guaranteed);
+        }
+        Ok((best, met))
     };
-    // One zone at a time: a zone is large, and only whether one meets Q is kept.
-    let mut best = 0.0_f64;
-    let mut met = false;
-    for (k, spec) in zone_specs.iter().enumerate() {
-        let zone = builder
-            .zone(ZoneIndex(k as u8), spec)
-            .map_err(|e| zone_error(format_args!("objects[{i}]"), e))?;
-        met |= zone.meets_q;
-        best = best.max(zone.p_guaranteed);
-    }
+    let (best, met) = best_over(&o.faces)?;
     if !met {
+        // Name the face that holds the guarantee down, and what the others reach without it.
+        let mut face = (FaceDir::Top, f64::INFINITY);
+        for &f in &o.faces {
+            let (p, _) = best_over(&[f])?;
+            if p < face.1 {
+                face = (f, p);
+            }
+        }
+        let others: Vec<FaceDir, MAX_FACES> =
+            o.faces.iter().copied().filter(|&f| f != face.0).collect();
+        let others_best = if others.is_empty() {
+            None
+        } else {
+            Some(best_over(&others)?.0)
+        };
         return Err(MissionError::at(
             format_args!("objects[{i}].q"),
-            Problem::NoZoneMeetsQ { q: o.q, best },
+            Problem::NoZoneMeetsQ {
+                q: o.q,
+                best,
+                face: face.0,
+                face_best: face.1,
+                others_best,
+            },
         ));
     }
     Ok(ObjectOfInterest {
