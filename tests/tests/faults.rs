@@ -5,7 +5,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use planner_core::mission::Mission;
-use searchplan_link::contract::{UploadFrame, UploadReply};
+use searchplan_link::contract::{PlannerMode, PlannerStatus, UploadFrame, UploadReply};
 use searchplan_link::services::{open_services, upload_publisher};
 use searchplan_tests::{assert_passed, stop, Isolation, ROOT};
 
@@ -127,13 +127,41 @@ fn reply_to(
     panic!("no reply to upload {id}");
 }
 
+/// The first status with `still(status)` true, within 120 s.
+fn wait_for_status(
+    statuses: &iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        PlannerStatus,
+        (),
+    >,
+    still: impl Fn(&PlannerStatus) -> bool,
+    what: &str,
+) -> PlannerStatus {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while Instant::now() < deadline {
+        while let Some(sample) = statuses.receive().unwrap() {
+            if still(sample.payload()) {
+                return *sample.payload();
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("no status {what} within 120 s");
+}
+
+/// Searching with targets left: the mission is flying.
+fn searching(s: &PlannerStatus) -> bool {
+    s.mode() == Ok(PlannerMode::Searching) && s.targets_visited < s.targets_total
+}
+
 #[test]
 fn malformed_uploads_are_rejected_by_name_and_the_running_mission_flies_on() {
     let iso = Isolation::new("upload");
-    // onboard waits for an upload; host-sim connects and uploads the mission.
+    // onboard waits for an upload; host-sim rehearses, connects and uploads the mission,
+    // then flies it in real time (lock-step is over in about 2.5 s, before any upload).
     let mut onboard = iso.onboard(&[]);
     let fly = iso
-        .fly_command(SIDE, &["--connect"])
+        .fly_command(SIDE, &["--connect", "--speed", "1"])
         .stdout(Stdio::piped())
         .spawn()
         .unwrap();
@@ -143,7 +171,8 @@ fn malformed_uploads_are_rejected_by_name_and_the_running_mission_flies_on() {
     let publisher = upload_publisher(&services).unwrap();
     let notifier = services.upload.event.notifier_builder().create().unwrap();
     let replies = services.reply.data.subscriber_builder().create().unwrap();
-    std::thread::sleep(Duration::from_secs(3)); // the flight is under way
+    let statuses = services.status.data.subscriber_builder().create().unwrap();
+    let before = wait_for_status(&statuses, searching, "searching");
 
     let garbage = [0xFFu8; 37];
     let reject = reply_to(&publisher, &notifier, &replies, 9001, &garbage);
@@ -169,6 +198,21 @@ fn malformed_uploads_are_rejected_by_name_and_the_running_mission_flies_on() {
         reject.text().contains("dt_s"),
         "names the field: {}",
         reject.text()
+    );
+
+    // A status published after both refusals (those queued before are drained first) still
+    // searches the same mission: the uploads reached a planner in flight, and did not
+    // replace or restart its mission.
+    while statuses.receive().unwrap().is_some() {}
+    let after = wait_for_status(&statuses, |_| true, "after the uploads");
+    assert!(
+        searching(&after),
+        "no longer searching after the uploads: {after:?}"
+    );
+    assert_eq!(after.targets_total, before.targets_total);
+    assert!(
+        after.targets_visited >= before.targets_visited,
+        "{before:?} then {after:?}"
     );
 
     let out = fly.wait_with_output().unwrap();
