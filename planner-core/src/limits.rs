@@ -26,5 +26,11 @@ pub const MAX_WINDOW_STEPS: usize = 30;
 pub const MAX_WINDOW_TARGETS: usize = 16;
 /// Bytes of a name in a mission file.
 pub const MAX_NAME_BYTES: usize = 32;
+/// Bytes of a mission file, checked before it is parsed: the files in `missions/` are 1 to
+/// 3 kB of hand-written TOML; a 50 MB one took 30 s to parse into a 100 MB message.
+pub const MAX_MISSION_FILE_BYTES: usize = 1 << 20;
+/// Characters of a mission file's parse error as displayed (the error itself, its
+/// `source()`, keeps the whole text).
+pub const MAX_PARSE_MESSAGE_CHARS: usize = 2000;
 /// Bytes of a postcard-encoded mission upload.
 pub const MAX_MISSION_BYTES: usize = 4096;
