@@ -331,21 +331,6 @@ fn fly_command(args: FlyArgs) -> Exit {
         Ok(m) => m,
         Err(code) => return code,
     };
-    let rehearsal = if args.no_rehearsal {
-        None
-    } else {
-        match host_sim::fly::rehearse_for_onboard(&mission, args.max_nodes) {
-            Ok(r) => Some(r),
-            Err(e) => {
-                eprintln!("host-sim: {e}");
-                return Exit::CannotFly;
-            }
-        }
-    };
-    let mission = match &rehearsal {
-        Some(r) => r.mission.clone(),
-        None => mission,
-    };
     let mut onboard_args = Vec::new();
     if let Some(n) = args.max_nodes {
         onboard_args.extend(["--max-nodes".to_owned(), n.to_string()]);
@@ -372,6 +357,27 @@ fn fly_command(args: FlyArgs) -> Exit {
         restart_onboard_after_s: args.restart_onboard_after,
         pause_at_s: args.pause_at,
         pause_for_s: args.pause_for,
+    };
+    // The link's paths before the rehearsal's minutes: a root and prefix iceoryx2 cannot
+    // use are the command line's fault.
+    if let Err(e) = options.link().0.iceoryx_config() {
+        eprintln!("host-sim: {e}");
+        return Exit::Refused;
+    }
+    let rehearsal = if args.no_rehearsal {
+        None
+    } else {
+        match host_sim::fly::rehearse_for_onboard(&mission, args.max_nodes) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                eprintln!("host-sim: {e}");
+                return Exit::CannotFly;
+            }
+        }
+    };
+    let mission = match &rehearsal {
+        Some(r) => r.mission.clone(),
+        None => mission,
     };
     let out = args
         .out

@@ -77,6 +77,13 @@ fn an_object_whose_zones_are_walled_in_cannot_be_flown() {
 #[test]
 fn a_refused_command_line_exits_2_and_help_gives_the_table() {
     assert_exit(&host_sim(&["plan"]), 2, "<MISSION>");
+    // A root and prefix too long for iceoryx2's socket paths, refused before the rehearsal.
+    let prefix = "p".repeat(80);
+    assert_exit(
+        &host_sim(&["fly", "missions/paper-face-side.toml", "--prefix", &prefix]),
+        2,
+        "iceoryx2's Unix socket paths allow at most 71",
+    );
     for args in [&["--help"][..], &["plan", "--help"], &["fly", "--help"]] {
         let help = host_sim(args);
         assert!(help.status.success());

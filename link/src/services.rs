@@ -70,7 +70,28 @@ pub enum LinkConfigError {
         #[source]
         source: SemanticStringError,
     },
+    /// The root and prefix are too long together for iceoryx2's Unix socket paths.
+    #[error(
+        "root {root:?} and prefix {prefix:?} are {bytes} bytes together; iceoryx2's Unix \
+         socket paths allow at most {MAX_ROOT_AND_PREFIX_BYTES} (the root with its trailing \
+         slash, then the prefix)"
+    )]
+    TooLong {
+        /// The root, as iceoryx2 uses it (with its trailing slash).
+        root: String,
+        /// The prefix.
+        prefix: String,
+        /// Their length together.
+        bytes: usize,
+    },
 }
+
+/// Bytes of the root (with its trailing slash) and the prefix together that iceoryx2's
+/// socket paths leave room for: a Unix socket path holds 107 bytes, and iceoryx2 0.10 puts
+/// 36 bytes of service name after the prefix (measured: root `/tmp/r/` with a prefix of 64
+/// bytes flies, of 65 fails to create the setpoint listener; so does a root of 28 bytes with
+/// a prefix of 44).
+pub const MAX_ROOT_AND_PREFIX_BYTES: usize = 71;
 
 /// A node that could not be created ([`LinkConfig::node`]).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -188,6 +209,19 @@ impl LinkConfig {
                 }
             })?;
             config.global.set_root_path(&path);
+        }
+        // The root as a folder (one trailing slash), then the prefix.
+        let root = format!(
+            "{}/",
+            config.global.root_path().to_string().trim_end_matches('/')
+        );
+        let bytes = root.len() + self.prefix.len();
+        if bytes > MAX_ROOT_AND_PREFIX_BYTES {
+            return Err(LinkConfigError::TooLong {
+                root,
+                prefix: self.prefix.clone(),
+                bytes,
+            });
         }
         Ok(config)
     }
@@ -351,6 +385,47 @@ mod tests {
     use core::error::Error;
 
     use super::*;
+
+    /// A root of `root_bytes` (with its slash) under the temporary folder and a prefix
+    /// filling the rest up to `total` bytes.
+    fn config_of(total: usize) -> LinkConfig {
+        let root = std::env::temp_dir().join(format!("lk{}", std::process::id()));
+        let root_bytes = root.to_string_lossy().len() + 1;
+        LinkConfig {
+            prefix: "p".repeat(total - root_bytes),
+            root: Some(root),
+        }
+    }
+
+    #[test]
+    fn root_and_prefix_at_the_limit_make_every_port_and_one_byte_more_is_refused_up_front() {
+        // At the limit iceoryx2 creates the services and a listener (the port whose socket
+        // path is longest).
+        let config = config_of(MAX_ROOT_AND_PREFIX_BYTES);
+        let node = config.node("fc").expect("a node at the limit");
+        let services = open_services(&node).expect("services at the limit");
+        services
+            .setpoint
+            .event
+            .listener_builder()
+            .create()
+            .expect("a listener at the limit");
+        drop(services);
+        drop(node);
+        if let Some(root) = &config.root {
+            std::fs::remove_dir_all(root).ok();
+        }
+        let config = config_of(MAX_ROOT_AND_PREFIX_BYTES + 1);
+        let error = config.node("fc").expect_err("one byte over");
+        assert!(
+            error.to_string().contains(&format!(
+                "are {} bytes together; iceoryx2's Unix socket paths allow at most {}",
+                MAX_ROOT_AND_PREFIX_BYTES + 1,
+                MAX_ROOT_AND_PREFIX_BYTES
+            )),
+            "{error}"
+        );
+    }
 
     #[test]
     fn a_bad_prefix_is_refused_with_iceoryx2_s_error_as_the_source() {

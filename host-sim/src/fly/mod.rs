@@ -87,18 +87,8 @@ pub fn rehearse_for_onboard(
 pub fn fly(mission: &Mission, opts: &FlyOptions) -> Result<FlownFlight, FlyError> {
     // The route onboard flies: its own defaults, as the mission's flight plan amends them.
     let (route, _) = plan_flight(mission, &HorizonSettings::default()).map_err(FlyError::Route)?;
-    let pid = std::process::id();
-    let prefix = opts
-        .prefix
-        .clone()
-        .unwrap_or_else(|| format!("sp_fly_{pid}_"));
-    let (root, own_root) = match &opts.root {
-        Some(r) => (r.clone(), false),
-        None => (
-            std::env::temp_dir().join(format!("searchplan-fly-{pid}")),
-            true,
-        ),
-    };
+    let (link, own_root) = opts.link();
+    let (prefix, root) = (link.prefix, link.root.unwrap_or_default());
     std::fs::create_dir_all(&root).map_err(|source| FlyError::Root {
         path: root.clone(),
         source,

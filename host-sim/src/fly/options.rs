@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use searchplan_link::services::LinkConfig;
+
 use crate::disturbance::Disturbances;
 
 /// States per second of FC time.
@@ -44,4 +46,29 @@ pub struct FlyOptions {
     pub pause_at_s: Option<f64>,
     /// ...for this long, FC seconds.
     pub pause_for_s: f64,
+}
+
+impl FlyOptions {
+    /// The link of this flight: the given prefix and root, or defaults unique to this
+    /// process (prefix `sp_fly_<pid>_`, root `<temp>/searchplan-fly-<pid>`); and whether the
+    /// root is the flight's own, to be removed after it.
+    pub fn link(&self) -> (LinkConfig, bool) {
+        let pid = std::process::id();
+        let prefix = self
+            .prefix
+            .clone()
+            .unwrap_or_else(|| format!("sp_fly_{pid}_"));
+        let (root, own_root) = match &self.root {
+            Some(r) => (r.clone(), false),
+            None => (
+                std::env::temp_dir().join(format!("searchplan-fly-{pid}")),
+                true,
+            ),
+        };
+        let link = LinkConfig {
+            prefix,
+            root: Some(root),
+        };
+        (link, own_root)
+    }
 }
