@@ -618,9 +618,10 @@ fn a_past_deadline_stops_before_the_first_relaxation() {
     assert_eq!(out.solution(), None);
 }
 
-#[test]
-fn a_deadline_during_the_search_stops_it() {
-    // The largest instance of the first seeds, so the search needs more than three nodes.
+/// The search of the largest instance of the first seeds (more than four nodes to finish)
+/// on `clock` with a deadline of `deadline_ms`: it must stop for the deadline. Its nodes and
+/// elapsed time.
+fn stopped_by_deadline(clock: &impl Clock, deadline_ms: u64) -> (u64, Duration) {
     let inst = (0..40)
         .map(|seed| Instance::random(&mut Rng(seed)))
         .max_by_key(|i| i.binary.iter().filter(|&&b| b).count())
@@ -632,16 +633,12 @@ fn a_deadline_during_the_search_stops_it() {
     };
     let mut bnb = BranchAndBound::new(&miqp, settings).expect("solver");
     let full = bnb.solve(None, &CLOCK, &LIMITS).nodes;
-    assert!(full > 3, "the instance is too easy: {full} nodes");
-
-    // Read once at the start, then before each node: the deadline passes before node four.
-    let clock = TickingClock(Cell::new(Duration::ZERO));
+    assert!(full > 4, "the instance is too easy: {full} nodes");
     let limits = Limits {
-        deadline: Some(Duration::from_millis(4)),
+        deadline: Some(Duration::from_millis(deadline_ms)),
         ..LIMITS
     };
-    let out = bnb.solve(None, &clock, &limits);
-    assert_eq!(out.nodes, 3);
+    let out = bnb.solve(None, clock, &limits);
     assert!(matches!(
         out.status,
         Status::StoppedWithIncumbent {
@@ -651,45 +648,31 @@ fn a_deadline_during_the_search_stops_it() {
             reason: StopReason::Deadline
         }
     ));
-    assert_eq!(out.elapsed, Duration::from_millis(5));
+    (out.nodes, out.elapsed)
+}
+
+#[test]
+fn a_deadline_during_the_search_stops_it() {
+    // Read once at the start, then before each node: the deadline passes before node four.
+    let clock = TickingClock(Cell::new(Duration::ZERO));
+    assert_eq!(
+        stopped_by_deadline(&clock, 4),
+        (3, Duration::from_millis(5))
+    );
 }
 
 #[test]
 fn a_node_that_would_end_past_the_deadline_is_not_started() {
-    let inst = (0..40)
-        .map(|seed| Instance::random(&mut Rng(seed)))
-        .max_by_key(|i| i.binary.iter().filter(|&&b| b).count())
-        .expect("some");
-    let (miqp, _, _) = inst.to_miqp();
-    let settings = BnbSettings {
-        rounding_interval: 0,
-        ..BnbSettings::default()
-    };
-    let mut bnb = BranchAndBound::new(&miqp, settings).expect("solver");
-    assert!(bnb.solve(None, &CLOCK, &LIMITS).nodes > 4);
-
     // Reads at 0 (the start), 1, 3, 6, 10 ms. Before the node that would start at 6 the
     // slowest took 3 ms, so it would end by 9 <= 11 and is started; before the one at 10
     // the slowest took 4 ms, 14 > 11, so the search stops there. A read against the deadline
-    // alone would have started that fourth node (10 < 11) and ended it at 15.
+    // alone would have started that fourth node (10 < 11) and ended it at 15. The last read,
+    // after the stop, is the sixth: 15 ms.
     let clock = SlowingClock(Cell::new(0));
-    let limits = Limits {
-        deadline: Some(Duration::from_millis(11)),
-        ..LIMITS
-    };
-    let out = bnb.solve(None, &clock, &limits);
-    assert_eq!(out.nodes, 3);
-    assert!(matches!(
-        out.status,
-        Status::StoppedWithIncumbent {
-            reason: StopReason::Deadline,
-            ..
-        } | Status::StoppedWithoutIncumbent {
-            reason: StopReason::Deadline
-        }
-    ));
-    // The last read, after the stop, is the sixth: 15 ms.
-    assert_eq!(out.elapsed, Duration::from_millis(15));
+    assert_eq!(
+        stopped_by_deadline(&clock, 11),
+        (3, Duration::from_millis(15))
+    );
 }
 
 #[test]
