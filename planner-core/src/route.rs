@@ -176,7 +176,8 @@ mod tests {
         };
         assert!(e.source().is_none());
         assert!(
-            e.to_string().starts_with("objects[2] `tower`: every zone")
+            e.to_string()
+                .starts_with("objects[2] `tower`: no zone that guarantees its Q")
                 && e.to_string()
                     .contains("zone 1's on the west face lies inside"),
             "{e}"
