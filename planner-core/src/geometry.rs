@@ -279,16 +279,17 @@ impl Cuboid {
     /// [`MAX_SOLIDS`](crate::limits::MAX_SOLIDS) are counted (a mission has no more).
     pub fn free_point(&self, solids: &[Cuboid]) -> Option<Point> {
         const CUTS: usize = 2 + 2 * crate::limits::MAX_SOLIDS;
-        let overlapping = || {
-            solids
-                .iter()
-                .filter(|s| self.intersection(s).is_some())
-                .take(crate::limits::MAX_SOLIDS)
-        };
+        let overlapping: Vec<Cuboid, { crate::limits::MAX_SOLIDS }> = solids
+            .iter()
+            .filter(|s| self.intersection(s).is_some())
+            .take(crate::limits::MAX_SOLIDS)
+            .copied()
+            .collect();
         // Per axis, the cell walls: this cuboid's ends and the solids' faces between them.
         let mut cuts: [Vec<f64, CUTS>; 3] = Default::default();
         for (i, axis) in cuts.iter_mut().enumerate() {
-            let inner = overlapping()
+            let inner = overlapping
+                .iter()
                 .flat_map(|s| [s.min[i], s.max[i]])
                 .filter(|&c| c > self.min[i] && c < self.max[i]);
             for c in [self.min[i], self.max[i]].into_iter().chain(inner) {
@@ -311,7 +312,7 @@ impl Cuboid {
                 ys.iter()
                     .flat_map(move |&y| zs.iter().map(move |&z| Point::new(x, y, z)))
             })
-            .find(|p| overlapping().all(|s| !s.contains(p)))
+            .find(|p| overlapping.iter().all(|s| !s.contains(p)))
     }
 
     /// Euclidean distance from `p` to the closed cuboid (zero inside).

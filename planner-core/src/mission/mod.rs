@@ -229,11 +229,7 @@ impl Mission {
         let clearance = v.radius_m + v.safety_margin_m;
         let mut solids: Vec<Cuboid, MAX_SOLIDS> = Vec::new();
         let mut names: Vec<Name, MAX_SOLIDS> = Vec::new();
-        let parts = obstacles
-            .iter()
-            .flat_map(|o| o.shape.parts.iter().map(move |c| (&o.name, *c)))
-            .chain(objects.iter().map(|o| (&o.name, o.cuboid)));
-        for (name, c) in parts {
+        for (name, c) in named_solids(&obstacles, &objects) {
             // Cannot fail: the obstacles' parts and the objects are within MAX_SOLIDS.
             let _ = solids.push(c.inflated(clearance));
             let _ = names.push(name.clone());
@@ -267,8 +263,8 @@ impl Mission {
                 Some((_, name)) => Problem::InsideObstacle(name.clone()),
                 None => Problem::InsideObstacles {
                     first: covering()
-                        .map(|(_, n)| n.clone())
                         .next()
+                        .map(|(_, n)| n.clone())
                         .unwrap_or_default(),
                     others: u8::try_from(covering().count().saturating_sub(1)).unwrap_or(u8::MAX),
                 },
@@ -373,14 +369,22 @@ impl Mission {
     #[cfg(feature = "std")]
     pub fn inflated_solids(&self) -> std::vec::Vec<Cuboid> {
         let clearance = self.radius_m + self.safety_margin_m;
-        self.obstacles
-            .iter()
-            .flat_map(|o| o.shape.parts.iter())
-            .copied()
-            .chain(self.objects.iter().map(|o| o.cuboid))
-            .map(|c| c.inflated(clearance))
+        named_solids(&self.obstacles, &self.objects)
+            .map(|(_, c)| c.inflated(clearance))
             .collect()
     }
+}
+
+/// Every obstacle part, then every object of interest, with the name of what it belongs to:
+/// the solids of O_1 and O_2 before their inflation.
+fn named_solids<'a>(
+    obstacles: &'a [Obstacle],
+    objects: &'a [ObjectOfInterest],
+) -> impl Iterator<Item = (&'a Name, Cuboid)> {
+    obstacles
+        .iter()
+        .flat_map(|o| o.shape.parts.iter().map(move |c| (&o.name, *c)))
+        .chain(objects.iter().map(|o| (&o.name, o.cuboid)))
 }
 
 fn validate_flight_plan(plan: &FlightPlanSpec) -> Result<(), MissionError> {
