@@ -20,11 +20,11 @@
 //!   (ties: the newest node, so equal-bound children keep diving). A caller's incumbent prunes
 //!   from the start but does not end the dive: a window's is the shifted previous plan, and a
 //!   window stopped by its deadline while best-bound had only that to fly (paper-q09 flown:
-//!   0-4 windows of 96 flew an incumbent with the dive, 7 of 98 without). When the node pool has no more free slots than there
-//!   are binaries, the search goes back to depth-first, which needs at most one new slot per
-//!   level, until the open list has shrunk to half the pool. If a child still finds no slot
-//!   it is dropped and its bound kept, so the result is reported as not proven rather than
-//!   wrong.
+//!   0-4 windows of 96 flew an incumbent with the dive, 7 of 98 without). When the node pool
+//!   has no more free slots than there are binaries, the search goes back to depth-first, which
+//!   needs at most one new slot per level, until the open list has shrunk to half the pool. If
+//!   a child still finds no slot it is dropped and its bound kept, so the result is reported as
+//!   not proven rather than wrong.
 //! - **Branching.** Among the binaries the node leaves free whose relaxation value is more
 //!   than [`integrality_tol`](BnbSettings::integrality_tol) from an integer, the one of
 //!   highest [priority](BranchAndBound::set_branch_priority) (default 0 for all), then the most
