@@ -76,6 +76,7 @@ pub struct FlightController {
     last_target_m: Option<Vector3<f64>>,
     resets: u32,
     tracking_m: Vec<f64>,
+    applied_force_n: Vector3<f64>,
 }
 
 impl FlightController {
@@ -84,6 +85,7 @@ impl FlightController {
     /// learns it through its integral); an owner may change `vehicle.wind_mps` before any
     /// tick, as [`crate::fly`] does each tick with the turbulence and gust.
     pub fn new(dynamics: Dynamics, start: State, wind_mps: Vector3<f64>, latency_s: f64) -> Self {
+        let applied_force_n = dynamics.hover_input_n();
         let vehicle = Vehicle::new(dynamics, start, wind_mps);
         Self {
             controller: Controller::new(vehicle.model),
@@ -98,6 +100,7 @@ impl FlightController {
             last_target_m: None,
             resets: 0,
             tracking_m: Vec::new(),
+            applied_force_n,
         }
     }
 
@@ -147,6 +150,11 @@ impl FlightController {
     /// The number of the newest picture taken (0 before the first), for the state.
     pub fn shots_taken(&self) -> u32 {
         self.shots_taken
+    }
+
+    /// The force applied over the last tick, newtons (the hover force before the first).
+    pub fn applied_force_n(&self) -> Vector3<f64> {
+        self.applied_force_n
     }
 
     /// The setpoint in force, if any.
@@ -237,6 +245,7 @@ impl FlightController {
             camera,
         };
         self.vehicle.advance(&u, heading, h_s);
+        self.applied_force_n = u;
         sample
     }
 }

@@ -17,7 +17,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// The version of this contract; bumped on any change to a type below.
-pub const CONTRACT_VERSION: u16 = 3;
+pub const CONTRACT_VERSION: u16 = 4;
 
 /// A message from a peer built on another contract version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -96,7 +96,7 @@ impl StateFlags {
 /// The vehicle's state, published by the flight controller (50 Hz in host-sim).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::VehicleState/3")]
+#[type_name("searchplan::VehicleState/4")]
 pub struct VehicleState {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
@@ -115,6 +115,11 @@ pub struct VehicleState {
     /// The number of the newest picture the camera took, 0 before the first: the
     /// acknowledgement of [`Setpoint::camera_shot`].
     pub shots_taken: u32,
+    /// The force the flight controller applied over the tick that ended at `time_s`, in the
+    /// world frame, newtons: its thrust setpoint, gravity not included (hovering reads
+    /// `[0, 0, m g]`). onboard estimates the unmodelled force (wind, a mass or thrust
+    /// error) from it (docs/design.md §10). Before the first tick: the hover force.
+    pub applied_force_n: [f64; 3],
 }
 
 wire_enum! {

@@ -24,6 +24,7 @@ fn state(sequence: u64) -> VehicleState {
         heading_rad: 0.5,
         flags: StateFlags(StateFlags::LOCK_STEP),
         shots_taken: 0,
+        applied_force_n: [0.0, 0.0, 32.9],
     }
 }
 

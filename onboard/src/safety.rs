@@ -15,6 +15,7 @@ pub fn check_state(message: &VehicleState, world: &Cuboid) -> Result<State, Hold
         .iter()
         .chain(&message.position_m)
         .chain(&message.velocity_mps)
+        .chain(&message.applied_force_n)
         .all(|v| v.is_finite());
     if !finite {
         return Err(HoldReason::InvalidState);
@@ -44,6 +45,7 @@ mod tests {
             heading_rad: 0.0,
             flags: StateFlags::default(),
             shots_taken: 0,
+            applied_force_n: [0.0, 0.0, 32.9],
         }
     }
 
@@ -54,7 +56,7 @@ mod tests {
     fn each_fault_has_its_reason() {
         let world = Cuboid::new(Vector3::zeros(), Vector3::new(100.0, 100.0, 50.0)).unwrap();
         assert!(check_state(&message(), &world).is_ok());
-        let faults: [Fault; 5] = [
+        let faults: [Fault; 6] = [
             (|m| m.version += 1, HoldReason::VersionMismatch),
             (|m| m.position_m[1] = f64::NAN, HoldReason::InvalidState),
             (
@@ -62,6 +64,10 @@ mod tests {
                 HoldReason::InvalidState,
             ),
             (|m| m.time_s = f64::NAN, HoldReason::InvalidState),
+            (
+                |m| m.applied_force_n[0] = f64::NAN,
+                HoldReason::InvalidState,
+            ),
             (|m| m.position_m[2] = 50.5, HoldReason::OutOfWorld),
         ];
         for (fault, reason) in faults {

@@ -236,6 +236,7 @@ impl<'a> Session<'a> {
             heading_rad: self.fc.vehicle.heading_rad,
             flags: self.fc.flags(self.link.lock_step),
             shots_taken: self.fc.shots_taken(),
+            applied_force_n: self.fc.applied_force_n().into(),
         };
         self.sequence += 1;
         self.ports

@@ -130,6 +130,9 @@ pub struct FakeFc {
     pub flags: u32,
     /// The pictures acknowledged in the states ([`VehicleState::shots_taken`]).
     pub shots_taken: u32,
+    /// The force reported applied ([`VehicleState::applied_force_n`]): the hover force of the
+    /// paper's vehicle, then the force of the setpoint followed.
+    pub applied_force_n: [f64; 3],
     /// Every status received so far.
     pub status_log: Vec<PlannerStatus>,
 }
@@ -162,6 +165,7 @@ impl FakeFc {
             state: start,
             flags: StateFlags::LOCK_STEP,
             shots_taken: 0,
+            applied_force_n: Dynamics::paper_evaluation().hover_input_n().into(),
             status_log: Vec::new(),
         }
     }
@@ -178,6 +182,7 @@ impl FakeFc {
             heading_rad: 0.0,
             flags: StateFlags(self.flags),
             shots_taken: self.shots_taken,
+            applied_force_n: self.applied_force_n,
         }
     }
 
@@ -247,6 +252,7 @@ impl FakeFc {
             velocity_mps: setpoint.velocity_mps.into(),
         };
         self.state = dynamics.advance(&from, &setpoint.force_n.into(), STATE_DT_S);
+        self.applied_force_n = setpoint.force_n;
         self.time_s += STATE_DT_S;
     }
 
