@@ -11,12 +11,13 @@
 //! The axes are independent (the model's and the noise's), so each is a filter of its own on
 //! `x = [p, v]`:
 //!
-//! - **Predict** over the time `h` since the last state under the input the plan holds
-//!   (the feed-forward force of the setpoint flown): the mission's dynamics,
+//! - **Predict** over the time `h` since the last state under the force the flight
+//!   controller applied and the push the observer estimates ([`crate::observer`]): the
+//!   mission's dynamics,
 //!   [`Dynamics::advance`], with `F = [[1, (1 - e^{-c h}) / c], [0, e^{-c h}]]` (`c` the drag
 //!   rate; `[[1, h], [0, 1]]` without drag) and `Q = q^2 [[h^3/3, h^2/2], [h^2/2, h]]`, white
-//!   acceleration of deviation `q` ([`ACCELERATION_SD_MPS2`]) for what the plan's input does
-//!   not say: the flight controller's feedback and the wind.
+//!   acceleration of deviation `q` ([`ACCELERATION_SD_MPS2`]) for what that force does not
+//!   say: turbulence, and the push the observer has not learnt yet.
 //! - **Update** with the measured position and velocity, `H = I`,
 //!   `R = diag(sigma_p^2, sigma_v^2)`.
 //!
@@ -34,9 +35,9 @@
 use nalgebra::{Matrix2, Vector2, Vector3};
 use planner_core::dynamics::{Dynamics, State};
 
-/// Deviation of the acceleration the plan's input does not explain, m/s² (the flight
-/// controller's corrections and the wind's changes; generous, the position estimate
-/// hardly depends on it, see the module docs).
+/// Deviation of the acceleration the applied force and the estimated push do not explain,
+/// m/s² (turbulence, a push not learnt yet; generous, the position estimate hardly depends
+/// on it, see the module docs).
 pub const ACCELERATION_SD_MPS2: f64 = 1.0;
 
 /// A gap between states longer than this restarts the filter from the measurement, seconds.

@@ -5,7 +5,7 @@ use core::time::Duration;
 
 use nalgebra::Vector3;
 use planner_core::bnb::Clock;
-use planner_core::dynamics::State;
+use planner_core::dynamics::{Disturbance, State};
 use planner_core::geometry::FaceDir;
 use planner_core::horizon::{
     look_direction, plan_flight, Horizon, HorizonSettings, PlanError, PlanSource, StepReport,
@@ -149,6 +149,12 @@ impl Flight {
     /// The settings flown with (the flight plan's where the mission carries one).
     pub fn settings(&self) -> &HorizonSettings {
         &self.settings
+    }
+
+    /// Plans from now on in `disturbance` ([`Horizon::set_disturbance`]); the share of the
+    /// still-air input it leaves around the hover.
+    pub fn set_disturbance(&mut self, disturbance: &Disturbance) -> f64 {
+        self.horizon.set_disturbance(disturbance)
     }
 
     /// One planning period from `state` measured at FC time `time_s` (observed already:

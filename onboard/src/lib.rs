@@ -6,6 +6,7 @@
 //! - [`config`]: the command line and the settings it gives.
 //! - [`safety`]: which states the planner may trust, and why it holds otherwise.
 //! - [`estimate`]: the states filtered when the sensor is noisy.
+//! - [`observer`]: the unmodelled force (wind) estimated, which the windows plan with.
 //! - [`push`]: a vehicle pushed off its plans beyond what the flight controller holds.
 //! - [`setpoint`]: setpoints interpolated from the plan of the last period.
 //! - [`streaming`]: the solver's clock that keeps the setpoints going during a solve.
@@ -20,6 +21,7 @@ pub mod estimate;
 pub mod flight;
 pub mod journal;
 mod log;
+pub mod observer;
 pub mod pilot;
 pub mod push;
 pub mod runner;

@@ -22,7 +22,8 @@ use crate::estimate::Estimator;
 use crate::flight::{Flight, Period, TrackingBound};
 use crate::journal::Journal;
 use crate::log::log;
-use crate::push::{PushMonitor, PUSHED_S};
+use crate::observer::{DisturbanceObserver, Pushed};
+use crate::push::{PushMonitor, MIN_ROOM_LEFT, PUSHED_S};
 use crate::safety::check_state;
 use crate::setpoint::{holding, setpoint};
 use crate::shutter::{ShotNumber, Shutter};
@@ -66,6 +67,8 @@ pub struct Pilot {
     fc_shots_taken: u32,
     /// The state filter (off for exact states).
     estimator: Estimator,
+    /// The unmodelled force, which the windows plan with.
+    observer: DisturbanceObserver,
     /// Whether the vehicle is pushed off its plans beyond what the flight controller holds.
     push: PushMonitor,
     seen: Option<Seen>,
@@ -121,6 +124,7 @@ impl Pilot {
             first_shot: ShotNumber(1),
             fc_shots_taken: 0,
             estimator: Estimator::new(settings.sensor),
+            observer: DisturbanceObserver::new(settings.sensor.velocity_mps),
             push: PushMonitor::new(),
             seen: None,
             last_good: None,
@@ -200,13 +204,12 @@ impl Pilot {
         } else {
             self.seen.map_or(0.0, |s| s.time_s)
         };
-        let previous_s = self.seen.map_or(time_s, |s| s.time_s);
         self.seen = Some(Seen {
             sequence: message.sequence,
             time_s,
             wall,
         });
-        match self.estimated(message, time_s, previous_s) {
+        match self.estimated(message, time_s) {
             None => {}
             Some(Err(reason)) => self.enter_hold(reason),
             Some(Ok(state)) => self.on_good_state(time_s, &state, stream),
@@ -220,17 +223,15 @@ impl Pilot {
         }
     }
 
-    /// The state the planner trusts of `message` at FC time `time_s` (the last state's at
-    /// `previous_s`), filtered when the
-    /// sensor is noisy ([`crate::estimate`]), or why onboard must hold; `None` without a
-    /// mission. A noisy fix is refused as out of the world only beyond five sensor
+    /// The state the planner trusts of `message` at FC time `time_s`, filtered when the
+    /// sensor is noisy ([`crate::estimate`]) under the force applied and the push estimated
+    /// ([`crate::observer`]), or why onboard must hold; `None` without a mission. A noisy fix is refused as out of the world only beyond five sensor
     /// deviations of it (a GPS fix 2 m off below a vehicle 1 m up is noise, not a fault),
     /// and its estimate is projected into the flight envelope.
     fn estimated(
         &mut self,
         message: &VehicleState,
         time_s: f64,
-        previous_s: f64,
     ) -> Option<Result<State, HoldReason>> {
         let mission = self.mission()?;
         let (world, mission_envelope, dynamics) =
@@ -241,7 +242,11 @@ impl Pilot {
             Ok(state) => state,
             Err(reason) => return Some(Err(reason)),
         };
-        let input = self.input_flown(previous_s);
+        // The model's force since the last state: the applied one and the push it met.
+        let applied = Vector3::from(message.applied_force_n);
+        self.observer
+            .update(time_s, &measured.velocity_mps, &applied, &dynamics);
+        let input = applied + self.observer.force_n(dynamics.mass_kg);
         let mut state = self.estimator.update(time_s, &measured, &input, &dynamics);
         if noise.is_exact() {
             if !world.contains_closed(&state.position_m) {
@@ -255,21 +260,6 @@ impl Pilot {
             state.position_m = mission_envelope.nearest_point(&state.position_m);
         }
         Some(Ok(state))
-    }
-
-    /// The force the vehicle was given from FC time `time_s` on: the plan's feed-forward
-    /// while it tracks the plan, the hover force while it holds or before a plan.
-    fn input_flown(&self, time_s: f64) -> Vector3<f64> {
-        let dynamics = match self.mission() {
-            Some(m) => m.dynamics,
-            None => return Vector3::zeros(),
-        };
-        let tracking = self.hold.is_none() && self.landed_at.is_none();
-        self.flight
-            .as_ref()
-            .filter(|_| tracking)
-            .and_then(|f| f.plan_point(time_s))
-            .map_or(dynamics.hover_input_n(), |p| p.input_n)
     }
 
     fn on_good_state(&mut self, time_s: f64, state: &State, stream: &mut dyn FnMut(Setpoint)) {
@@ -374,6 +364,8 @@ impl Pilot {
             stream,
         );
         let escalation_before = flight.escalation();
+        let disturbance = self.observer.disturbance(&dynamics);
+        let room_left = flight.set_disturbance(&disturbance);
         let period = flight.period(time_s, state, &clock, budget);
         // A vehicle that drifts but progresses is slow, not overpowered.
         let drift = period.drift_m().filter(|_| flight.stalled_periods() > 0);
@@ -404,7 +396,7 @@ impl Pilot {
         let (visited, total) = (flight.visited(), flight.total());
         let patience = flight.settings().progress.patience_periods;
         log!(
-            "t={time_s:.1}s period {} {} {visited}/{total} solve {:.1}ms {source} nodes {} gap {:.3} from {} (off {:.2} m) to go {:.1}s{}{}",
+            "t={time_s:.1}s period {} {} {visited}/{total} solve {:.1}ms {source} nodes {} gap {:.3} from {} (off {:.2} m) to go {:.1}s{}{}{}",
             self.periods,
             mode_name(self.mode()),
             report.solve_time.as_secs_f64() * 1e3,
@@ -414,7 +406,8 @@ impl Pilot {
             period.tracking_error_m(),
             report.time_to_go_s,
             if overrun { " OVERRUN" } else { "" },
-            Streamed(streamed)
+            Streamed(streamed),
+            Pushed(disturbance)
         );
         if report.escalation != escalation_before {
             log!(
@@ -426,6 +419,18 @@ impl Pilot {
         if report.escalation == Escalation::Aborted {
             self.aborted_at = Some(state.position_m);
             self.enter_hold(HoldReason::NoProgress);
+        } else if self.push.observe_hold(room_left, dynamics.dt_s) {
+            let d = disturbance.force_n;
+            log!(
+                "t={time_s:.1}s a push of ({:.1}, {:.1}, {:.1}) N for {PUSHED_S} s leaves {:.0}% of the thrust margin, less than {:.0}%: aborting",
+                d.x,
+                d.y,
+                d.z,
+                100.0 * room_left.max(0.0),
+                100.0 * MIN_ROOM_LEFT
+            );
+            self.aborted_at = Some(state.position_m);
+            self.enter_hold(HoldReason::Overpowered);
         } else if let Some(push) = self.push.observe(drift, dynamics.dt_s) {
             log!(
                 "t={time_s:.1}s pushed off its plans by ({:.2}, {:.2}, {:.2}) m/s² for {PUSHED_S} s, more than the flight controller holds: aborting",

@@ -42,6 +42,11 @@ pub const MAX_ANGLE_COS: f64 = core::f64::consts::FRAC_1_SQRT_2;
 /// cannot hold: a tenth.
 pub const MAX_EASING: f64 = 0.1;
 
+/// The least share of the still-air input a push may leave on any side of the hover and the
+/// vehicle still fly its mission: a quarter (on the paper's vehicle, 0.5 N to climb with,
+/// 0.8 m/s at most, which a 2.4 m/s downdraft leaves; horizontally, 39 m/s of wind).
+pub const MIN_ROOM_LEFT: f64 = 0.25;
+
 /// The periods a mission of period `dt_s` must be pushed for: [`PUSHED_S`] of them, at
 /// least 2, at most [`MAX_PUSHED_PERIODS`].
 pub fn pushed_periods(dt_s: f64) -> usize {
@@ -52,6 +57,8 @@ pub fn pushed_periods(dt_s: f64) -> usize {
 #[derive(Debug, Clone, Default)]
 pub struct PushMonitor {
     pushes: Deque<Vector3<f64>, MAX_PUSHED_PERIODS>,
+    /// Periods in a row whose estimated disturbance left less than [`MIN_ROOM_LEFT`].
+    unheld: usize,
 }
 
 impl PushMonitor {
@@ -89,6 +96,20 @@ impl PushMonitor {
         let along = |a: Option<&Vector3<f64>>| a.map_or(0.0, |a| a.dot(&direction));
         let eased = along(self.pushes.back()) < (1.0 - MAX_EASING) * along(self.pushes.front());
         (same_way && !eased).then_some(mean)
+    }
+
+    /// One period `dt_s` after the last, whose model in the estimated disturbance left
+    /// `room_left` of the still-air input around the hover
+    /// ([`planner_core::horizon::Horizon::set_disturbance`]). True once it left less than
+    /// [`MIN_ROOM_LEFT`] for [`pushed_periods`] in a row: a push measured beyond what the
+    /// thrust holds with room to fly (a gust for less than that is ridden out).
+    pub fn observe_hold(&mut self, room_left: f64, dt_s: f64) -> bool {
+        self.unheld = if room_left >= MIN_ROOM_LEFT {
+            0
+        } else {
+            self.unheld + 1
+        };
+        self.unheld >= pushed_periods(dt_s)
     }
 }
 
@@ -144,6 +165,20 @@ mod tests {
             let out = held.observe(Some(Vector3::new(-0.2, 0.0, 0.0)), 0.5);
             assert_eq!(out.is_some(), k == 12, "period {k}");
         }
+    }
+
+    #[test]
+    fn a_disturbance_beyond_the_thrust_aborts_after_its_periods_and_a_gust_does_not() {
+        let mut m = PushMonitor::new();
+        for _ in 1..pushed_periods(1.0) {
+            assert!(!m.observe_hold(0.1, 1.0));
+        }
+        // Room again (the gust is over): the count starts over.
+        assert!(!m.observe_hold(MIN_ROOM_LEFT, 1.0));
+        for _ in 1..pushed_periods(1.0) {
+            assert!(!m.observe_hold(-0.2, 1.0));
+        }
+        assert!(m.observe_hold(0.2, 1.0));
     }
 
     #[test]

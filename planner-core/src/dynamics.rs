@@ -107,6 +107,22 @@ impl Bounds3 {
     }
 }
 
+/// A force on the vehicle that eq `agent_dynamics` does not model (wind, a mass or thrust
+/// error), as onboard estimates it, and the input kept in reserve for what the estimate does
+/// not follow (turbulence, gusts): docs/design.md §10.
+///
+/// The flight controller cancels the force `d` with its integral, so the vehicle in `d`
+/// under the applied force `u - d` moves as eq `agent_dynamics` has it under `u`: the plan's
+/// inputs stay the calm-air ones, and only the bounds move ([`Dynamics::under`]).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Disturbance {
+    /// The estimated force `d`, newtons.
+    pub force_n: Vector3<f64>,
+    /// Input kept off each bound, per axis, newtons (non-negative).
+    pub reserve_n: Vector3<f64>,
+}
+
 /// How eq `agent_dynamics` samples the vehicle (see the module docs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -315,6 +331,45 @@ impl Dynamics {
         max_steps
     }
 
+    /// The model the windows plan on in `disturbance` (docs/design.md §10): the input
+    /// bounds in calm-air force, `[u_min + d + r, u_max + d - r]`, the rest unchanged. The
+    /// reserve `r` gives way, axis by axis, until the hover input `u_g` is within the bounds
+    /// with half of what is left on each side; when `d` alone leaves `u_g` outside them the
+    /// vehicle cannot be held ([`Dynamics::room_left`] is negative) and the bounds are the
+    /// shifted ones.
+    pub fn under(&self, disturbance: &Disturbance) -> Dynamics {
+        let (d, ug) = (disturbance.force_n, self.hover_input_n());
+        let mut input = Bounds3 {
+            min: self.input_n.min + d,
+            max: self.input_n.max + d,
+        };
+        for i in 0..3 {
+            let room = (ug[i] - input.min[i]).min(input.max[i] - ug[i]).max(0.0);
+            let r = disturbance.reserve_n[i].clamp(0.0, 0.5 * room);
+            input.min[i] += r;
+            input.max[i] -= r;
+        }
+        Dynamics {
+            input_n: input,
+            ..*self
+        }
+    }
+
+    /// How much of `calm`'s input this model leaves on each side of the hover input `u_g`:
+    /// the least over the axes and sides of `(u_max - u_g) / (u_max,calm - u_g)` and its
+    /// like below, 1 in still air, 0 or less when the vehicle cannot be held still.
+    pub fn room_left(&self, calm: &Dynamics) -> f64 {
+        let ug = self.hover_input_n();
+        (0..3)
+            .flat_map(|i| {
+                [
+                    (self.input_n.max[i] - ug[i]) / (calm.input_n.max[i] - ug[i]),
+                    (ug[i] - self.input_n.min[i]) / (ug[i] - calm.input_n.min[i]),
+                ]
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The speed the vehicle settles at under a constant net force `f` per axis:
     /// `v = (1 - eta) v + dT f / m` gives `v = dT f / (m eta)`, metres per second.
     pub fn terminal_speed_mps(&self, net_force_n: f64) -> f64 {
@@ -516,5 +571,37 @@ mod tests {
         // Full thrust up leaves 35 - 32.86 = 2.14 N: terminal climb speed 3.2 m/s.
         let net = d.input_n.max.z - d.gravity_force_n().z;
         assert!((d.terminal_speed_mps(net) - 3.19).abs() < 0.01);
+    }
+
+    #[test]
+    fn a_disturbance_moves_the_bounds_and_the_reserve_gives_way_to_the_hover() {
+        let d = Dynamics::paper_evaluation();
+        let ug = d.hover_input_n().z;
+        // A 9 N push along +x (12 m/s of wind on the paper's vehicle), 1 N kept in reserve
+        // (1.5 N vertically): calm-air inputs from -35 + 9 + 1 to 35 + 9 - 1 along x.
+        let wind = Disturbance {
+            force_n: Vector3::new(9.0, 0.0, 0.0),
+            reserve_n: Vector3::new(1.0, 1.0, 1.5),
+        };
+        let under = d.under(&wind);
+        assert_eq!(under.input_n.min.x, -25.0);
+        assert_eq!(under.input_n.max.x, 43.0);
+        // Vertically the hover has 2.14 N above it: the reserve is capped at half of it.
+        let room = d.input_n.max.z - ug;
+        assert!(room < 2.0 * 1.5);
+        assert!((under.input_n.max.z - (ug + 0.5 * room)).abs() < 1e-12);
+        assert!((under.room_left(&d) - 0.5).abs() < 1e-12);
+        // Nothing else moves, and no disturbance changes nothing.
+        assert_eq!(under.velocity_mps, d.velocity_mps);
+        assert_eq!(d.under(&Disturbance::default()), d);
+        assert_eq!(d.room_left(&d), 1.0);
+        // A 3 N downdraft leaves the hover above the thrust: it cannot be held.
+        let down = Disturbance {
+            force_n: Vector3::new(0.0, 0.0, -3.0),
+            reserve_n: Vector3::repeat(1.0),
+        };
+        let under = d.under(&down);
+        assert!(under.room_left(&d) < 0.0);
+        assert_eq!(under.input_n.max.z, d.input_n.max.z - 3.0);
     }
 }

@@ -27,7 +27,7 @@ use core::time::Duration;
 use nalgebra::Vector3;
 
 use crate::bnb::{BnbError, BnbSettings, BranchAndBound, Clock, Limits, Status};
-use crate::dynamics::{Dynamics, State};
+use crate::dynamics::{Disturbance, Dynamics, State};
 use crate::geometry::{Cuboid, FaceDir, Point};
 use crate::mission::Mission;
 use crate::progress::{Escalation, ProgressMonitor, ProgressSettings};
@@ -218,6 +218,9 @@ const BRAKED_MPS: f64 = 0.5;
 /// The rolling-horizon controller of one mission. All storage is made by [`Horizon::new`].
 pub struct Horizon {
     settings: HorizonSettings,
+    /// The mission's model, in still air.
+    calm: Dynamics,
+    /// The model planned on: `calm` in the disturbance set last ([`Horizon::set_disturbance`]).
     dynamics: Dynamics,
     route: Route,
     goal: Cuboid,
@@ -294,6 +297,7 @@ impl Horizon {
             time_price: settings.visit_step_cost,
             by_distance: (0..solids.len()).collect(),
             settings,
+            calm: mission.dynamics,
             dynamics: mission.dynamics,
             goal: mission.goal.region,
             envelope: mission.envelope,
@@ -379,6 +383,15 @@ impl Horizon {
             }
             None => self.model.leg_time_s(&p, &self.goal.center(), &airspace),
         }
+    }
+
+    /// Plans from now on in `disturbance` (docs/design.md §10): the windows' input bounds and
+    /// the braking fallback's are the calm-air input it leaves ([`Dynamics::under`]). Returns
+    /// the share of the still-air input left around the hover ([`Dynamics::room_left`]).
+    pub fn set_disturbance(&mut self, disturbance: &Disturbance) -> f64 {
+        self.dynamics = self.calm.under(disturbance);
+        self.window.set_input_bounds(self.dynamics.input_n);
+        self.dynamics.room_left(&self.calm)
     }
 
     /// How far the progress monitor has escalated.

@@ -90,10 +90,10 @@ fn with_gps_grade_noise_the_filtered_states_search_every_cell() {
 
 #[test]
 fn a_downdraft_beyond_the_climb_margin_aborts_the_flight_with_its_reason() {
-    // The paper's vehicle climbs with 2.1 N to spare: a 3 m/s downdraft takes it, and the
-    // vehicle sinks off every plan. onboard says so within seconds (the progress monitor
-    // alone aborts after 24 periods, NoProgress), and the flight ends there, not at the
-    // time limit.
+    // The paper's vehicle climbs with 2.1 N to spare: a 3 m/s downdraft takes 2.0 N of it,
+    // leaving a climb of 0.2 m/s at most. onboard's estimate of the push says so within
+    // seconds (the progress monitor alone aborts after 24 periods, NoProgress), and the
+    // flight ends there, not at the time limit.
     let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let iso = Isolation::new("downdraft");
     let (run, report) = iso.fly(SIDE, &["--no-rehearsal", "--wind=0,0,-3"]);
@@ -106,7 +106,7 @@ fn a_downdraft_beyond_the_climb_margin_aborts_the_flight_with_its_reason() {
     assert!(end < 20.0, "ended at {end} s");
     let log = String::from_utf8_lossy(&run.stderr);
     assert!(
-        log.contains("more than the flight controller holds"),
+        log.contains("of the thrust margin, less than 25%: aborting"),
         "{log}"
     );
 }

@@ -92,7 +92,7 @@ pub use plan::WindowPlan;
 
 use nalgebra::Vector3;
 
-use crate::dynamics::State;
+use crate::dynamics::{Bounds3, State};
 use crate::geometry::{Cuboid, Point};
 use crate::miqp::Miqp;
 
@@ -254,6 +254,13 @@ impl Window {
     /// feasible and never plans deeper into the band. Takes effect at the next update.
     pub fn set_envelope_margin(&mut self, margin_m: f64) {
         self.layout.envelope_margin_m = margin_m.max(0.0);
+    }
+
+    /// Bounds the inputs of the windows from the next [`Window::update`] on: the calm-air
+    /// input left in a disturbance ([`crate::dynamics::Dynamics::under`], docs/design.md §10). Only the bounds
+    /// of the model change (the rows do not hold them); the reach boxes follow them.
+    pub fn set_input_bounds(&mut self, input_n: Bounds3) {
+        self.layout.dynamics.input_n = input_n;
     }
 
     /// Sets the price of each period of the time to go beyond the window (the weight

@@ -55,8 +55,13 @@ impl Window {
         };
         reachable_boxes(&d, &w.state, &clip, &mut loaded.forward);
 
-        // Dynamics from x_0.
+        // Dynamics from x_0, within the input bounds of the period.
         lay.dynamics_rows.set_start(miqp, &w.state)?;
+        for u in &lay.u {
+            for (i, &var) in u.iter().enumerate() {
+                miqp.set_bounds(var, d.input_n.min[i], d.input_n.max[i])?;
+            }
+        }
 
         // Objective data: PEP toward the aim, IFP from u_{-1}, cost-to-go of skipped targets.
         let wts = lay.weights;
