@@ -90,15 +90,15 @@ fn a_silent_fc_gets_hold_setpoints_and_planning_resumes_when_states_return() {
         let mut received = Vec::new();
         let mut sent = [0.0; 3];
         while Instant::now() < until {
-            fc.time_s = begin.elapsed().as_secs_f64();
+            let now = begin.elapsed().as_secs_f64();
+            if let Some(last) = received.last() {
+                fc.move_to(tracked(last), now - fc.time_s, &m.dynamics);
+            }
+            fc.time_s = now;
             let message = fc.message();
             sent = message.position_m;
             fc.publish(message);
             received.extend(fc.setpoints_for(Duration::from_millis(20)));
-            if let Some(last) = received.last() {
-                fc.state.position_m = last.position_m.into();
-                fc.state.velocity_mps = last.velocity_mps.into();
-            }
         }
         (received, sent)
     };
@@ -326,17 +326,17 @@ fn real_time_setpoints_keep_coming_during_a_long_solve() {
     let run = |fc: &mut FakeFc, arrivals: &mut Vec<(Instant, Setpoint)>, for_s: f64| {
         let until = Instant::now() + Duration::from_secs_f64(for_s);
         while Instant::now() < until {
-            fc.time_s = begin.elapsed().as_secs_f64();
+            let now = begin.elapsed().as_secs_f64();
+            if let Some((_, last)) = arrivals.last() {
+                fc.move_to(tracked(last), now - fc.time_s, &m.dynamics);
+            }
+            fc.time_s = now;
             let message = fc.message();
             fc.publish(message);
             fc.setpoint_where(Duration::from_millis(20), |s| {
                 arrivals.push((Instant::now(), *s));
                 false
             });
-            if let Some((_, last)) = arrivals.last() {
-                fc.state.position_m = last.position_m.into();
-                fc.state.velocity_mps = last.velocity_mps.into();
-            }
         }
     };
     // Route planning and the first period take their time: stream until tracking.
@@ -465,4 +465,12 @@ fn a_vehicle_that_never_moves_is_aborted_as_overpowered_before_any_escalation() 
     // The hold is where the vehicle is, and it is final: states keep coming, it stays.
     assert_hold(&answer.unwrap(), m.start.position_m.into(), &m.dynamics);
     onboard.stop(&mut fc);
+}
+
+/// The state a setpoint asks for.
+fn tracked(setpoint: &Setpoint) -> State {
+    State {
+        position_m: setpoint.position_m.into(),
+        velocity_mps: setpoint.velocity_mps.into(),
+    }
 }

@@ -14,6 +14,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+use nalgebra::Vector3;
 use onboard::config::Settings;
 use onboard::runner::{Runner, Stop};
 use planner_core::dynamics::{Dynamics, State};
@@ -131,7 +132,7 @@ pub struct FakeFc {
     /// The pictures acknowledged in the states ([`VehicleState::shots_taken`]).
     pub shots_taken: u32,
     /// The force reported applied ([`VehicleState::applied_force_n`]): the hover force of the
-    /// paper's vehicle, then the force of the setpoint followed.
+    /// paper's vehicle, then the force that gave the last move ([`FakeFc::move_to`]).
     pub applied_force_n: [f64; 3],
     /// Every status received so far.
     pub status_log: Vec<PlannerStatus>,
@@ -251,9 +252,25 @@ impl FakeFc {
             position_m: setpoint.position_m.into(),
             velocity_mps: setpoint.velocity_mps.into(),
         };
-        self.state = dynamics.advance(&from, &setpoint.force_n.into(), STATE_DT_S);
-        self.applied_force_n = setpoint.force_n;
+        let next = dynamics.advance(&from, &setpoint.force_n.into(), STATE_DT_S);
+        self.move_to(next, STATE_DT_S, dynamics);
         self.time_s += STATE_DT_S;
+    }
+
+    /// Puts the vehicle at `next`, `h_s` after its state now, and reports the force that gives
+    /// that move on `dynamics` (a perfect controller's, which also makes up any step onto a
+    /// setpoint's state), so that onboard's estimate of the push stays at zero:
+    /// `v' = free(v) + gain (F - u_g) / m`.
+    pub fn move_to(&mut self, next: State, h_s: f64, dynamics: &Dynamics) {
+        let (ug, m) = (dynamics.gravity_force_n(), dynamics.mass_kg);
+        let free = dynamics.advance(&self.state, &ug, h_s).velocity_mps;
+        let rest = State::at_rest(Vector3::zeros());
+        let gain = dynamics
+            .advance(&rest, &(ug + Vector3::repeat(m)), h_s)
+            .velocity_mps
+            .x;
+        self.applied_force_n = (ug + (next.velocity_mps - free) * (m / gain)).into();
+        self.state = next;
     }
 
     /// Reads the statuses published so far into [`FakeFc::status_log`]; the newest.
