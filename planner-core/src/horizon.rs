@@ -439,7 +439,12 @@ impl Horizon {
         let beyond = self.load_targets(state);
         let solids_left_out = self.load_obstacles(state);
         let to_go = self.toward(state, &beyond);
+        // In the goal it holds, the vehicle comes to rest where braking takes it (within the
+        // goal): pulled to the centre it crossed the goal and crept back for seconds.
         let aim = match self.targets.last() {
+            Some(t) if t.mode.is_held() && t.region.contains_closed(&state.position_m) => {
+                t.region.nearest_point(&self.stopping_point(state))
+            }
             Some(t) => self.toward(state, &t.region).center(),
             None => to_go.center(),
         };
@@ -695,6 +700,15 @@ impl Horizon {
     }
 
     /// A plan that brakes to rest as hard as the bounds allow, then holds.
+    /// Where braking as hard as the bounds allow brings `state` to rest (within the window's
+    /// steps).
+    fn stopping_point(&self, state: &State) -> Point {
+        let d = &self.dynamics;
+        let x =
+            (0..self.settings.window.steps).fold(*state, |x, _| d.step(&x, &d.braking_input_n(&x)));
+        x.position_m
+    }
+
     fn brake(&mut self, state: &State) {
         let d = self.dynamics;
         let mut x = *state;
