@@ -211,18 +211,26 @@ wire_enum! {
         /// The flight is aborted: no progress at the highest escalation
         /// (`planner_core::progress`). Final: a new mission upload ends it.
         NoProgress = 6,
-        /// The flight is aborted: the vehicle was pushed off its plans the same way, period
-        /// after period, by more than the flight controller holds (a wind beyond the thrust
+        /// The flight is aborted: the push estimated on the vehicle leaves too little of the
+        /// thrust margin, or the vehicle was pushed off its plans the same way, period after
+        /// period, by more than the flight controller holds (a wind beyond the thrust
         /// margin, a downdraft, a failing motor; onboard's `push` module). Final: a new
         /// mission upload ends it.
         Overpowered = 7,
+        /// The mission cannot be flown from here (no route, or a region too shallow for the
+        /// state estimate's margin; the log says which): the vehicle holds where it is.
+        /// Final: a new mission upload ends it.
+        Unflyable = 8,
     }
 }
 
 impl HoldReason {
     /// True for the reasons that abort the flight: only a new mission upload ends them.
     pub fn is_final(self) -> bool {
-        matches!(self, HoldReason::NoProgress | HoldReason::Overpowered)
+        matches!(
+            self,
+            HoldReason::NoProgress | HoldReason::Overpowered | HoldReason::Unflyable
+        )
     }
 }
 

@@ -11,7 +11,7 @@ use planner_core::horizon::{
     look_direction, plan_flight, Horizon, HorizonSettings, PlanError, PlanSource, StepReport,
     Trigger,
 };
-use planner_core::mission::{Mission, StartSpec};
+use planner_core::mission::{Mission, Name, StartSpec};
 use planner_core::route::{Route, Searched};
 use planner_core::window::WindowPlan;
 
@@ -69,6 +69,30 @@ impl Period {
     }
 }
 
+/// Why a flight cannot start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// No route, or no horizon for it.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// A region on the route is no deeper than the state estimate's margin on some side.
+    #[error(
+        "the state estimate's margin of {margin_m:.2} m is not less than the half-depth of \
+         {half_depth_m:.2} m of a region of object {object:?} ({face:?} face): no picture of \
+         it could be counted (a smaller sensor deviation or bias would fly it)"
+    )]
+    RegionTooShallow {
+        /// The estimate's margin ([`crate::estimate::Estimator::steady_margin_m`]), metres.
+        margin_m: f64,
+        /// Half the smallest extent of the shallowest region, metres.
+        half_depth_m: f64,
+        /// The object's name.
+        object: Name,
+        /// The face its cell lies on.
+        face: FaceDir,
+    },
+}
+
 /// A mission with its route planned and its horizon built.
 pub struct Flight {
     mission: Mission,
@@ -109,16 +133,33 @@ impl Flight {
     /// already done, `searched` ([`crate::journal`]), as its flight plan says
     /// ([`plan_flight`]; `settings` where it has none) and builds its horizon. The first
     /// period is due at once.
+    ///
+    /// A picture counts only when the state estimate is `picture_margin_m` inside a region
+    /// ([`Flight::observe`]): a route with a region not deeper than that on each side is
+    /// refused, since that region's picture could never be counted.
     pub fn start(
         mission: &Mission,
         state: &State,
         settings: HorizonSettings,
         bound: TrackingBound,
         searched: &Searched,
-    ) -> Result<Self, PlanError> {
+        picture_margin_m: f64,
+    ) -> Result<Self, StartError> {
         let mission = starting_at(mission, state).unwrap_or_else(|| mission.clone());
         let (route, settings) =
             plan_flight(&mission, &settings, searched).map_err(PlanError::Route)?;
+        let left = &route.targets[route.searched..];
+        let shallowest = left.iter().map(|t| (t, t.region.size().min() / 2.0));
+        if let Some((t, half_depth_m)) = shallowest.min_by(|a, b| a.1.total_cmp(&b.1)) {
+            if half_depth_m <= picture_margin_m {
+                return Err(StartError::RegionTooShallow {
+                    margin_m: picture_margin_m,
+                    half_depth_m,
+                    object: mission.objects[t.object].name.clone(),
+                    face: t.face,
+                });
+            }
+        }
         let horizon = Horizon::new(&mission, route, settings).map_err(PlanError::Horizon)?;
         Ok(Self {
             mission,

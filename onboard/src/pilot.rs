@@ -8,7 +8,7 @@ use core::time::Duration;
 use nalgebra::Vector3;
 use planner_core::bnb::{Clock, StdClock};
 use planner_core::dynamics::State;
-use planner_core::horizon::{HorizonSettings, PlanError, PlanSource};
+use planner_core::horizon::{HorizonSettings, PlanSource};
 use planner_core::mission::Mission;
 use planner_core::progress::Escalation;
 use planner_core::window::WindowPlan;
@@ -19,7 +19,7 @@ use searchplan_link::contract::{
 
 use crate::config::Settings;
 use crate::estimate::Estimator;
-use crate::flight::{Flight, Period, TrackingBound};
+use crate::flight::{Flight, Period, StartError, TrackingBound};
 use crate::journal::Journal;
 use crate::log::log;
 use crate::observer::{DisturbanceObserver, Pushed};
@@ -265,6 +265,10 @@ impl Pilot {
     fn on_good_state(&mut self, time_s: f64, state: &State, stream: &mut dyn FnMut(Setpoint)) {
         self.last_good = Some(*state);
         if self.flight.is_none() {
+            // A mission refused as unflyable stays, held, until a new upload.
+            if self.hold.is_some_and(HoldReason::is_final) {
+                return;
+            }
             let Some(mission) = self.pending.take() else {
                 return;
             };
@@ -289,6 +293,9 @@ impl Pilot {
                 }
                 Err(e) => {
                     log!("mission {} cannot be flown: {e}", mission.name());
+                    self.aborted_at = Some(state.position_m);
+                    self.enter_hold(HoldReason::Unflyable);
+                    self.pending = Some(mission);
                     return;
                 }
             }
@@ -449,14 +456,14 @@ impl Pilot {
     /// With a noisy sensor the windows plan their visits deeper into each region, and from
     /// the plan's state within a wider bound, by the margin of the filter's steady
     /// deviation: a picture counts only that far inside ([`Flight::observe`]).
-    fn start(&mut self, mission: &Mission, state: &State) -> Result<&Flight, PlanError> {
+    fn start(&mut self, mission: &Mission, state: &State) -> Result<&Flight, StartError> {
         let searched = self.journal.resume(mission, self.fc_shots_taken);
         let margin = self.estimator.steady_margin_m(&mission.dynamics);
         let mut settings = self.horizon_settings;
         settings.visit_margin_m += margin;
         let mut bound = self.tracking_bound;
         bound.position_m += margin;
-        let flight = Flight::start(mission, state, settings, bound, &searched)?;
+        let flight = Flight::start(mission, state, settings, bound, &searched, margin)?;
         self.journal.begin(mission, flight.route());
         self.first_shot = self.shutter.next_number();
         self.push = PushMonitor::new();

@@ -151,6 +151,7 @@ fn the_plan_copied_before_a_solve_reuses_its_storage_and_is_the_plan() {
         settings,
         TrackingBound::default(),
         &Searched::default(),
+        0.0,
     )
     .unwrap();
     let mut copy = WindowPlan::with_capacity(settings.window_capacity());

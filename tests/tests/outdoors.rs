@@ -110,3 +110,26 @@ fn a_downdraft_beyond_the_climb_margin_aborts_the_flight_with_its_reason() {
         "{log}"
     );
 }
+
+#[test]
+fn a_sensor_margin_deeper_than_the_regions_refuses_the_mission_at_its_start() {
+    // GPS-grade noise with a 0.5 m drifting bias: a picture counts only with the estimate
+    // 3 sqrt(0.14^2 + 0.5^2) = 1.56 m inside its region, and face-side's regions are 1.2 m
+    // half-deep. Flown, no picture could ever count and the flight would end at the
+    // progress monitor's abort; onboard refuses it at once, with the figures.
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let iso = Isolation::new("shallow");
+    let args = ["--no-rehearsal", "--noise-m", "2", "--noise-bias-m", "0.5"];
+    let (run, report) = iso.fly(SIDE, &args);
+    assert!(!run.status.success());
+    let link = &report["link"];
+    assert_eq!(link["end"], "planner_aborted", "{link}");
+    let reasons = link["hold_reasons_seen"].as_array().unwrap();
+    assert!(reasons.iter().any(|r| r == "Unflyable"), "{link}");
+    assert_eq!(report["verdict"]["collisions"], 0);
+    let log = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        log.contains("margin of 1.56 m is not less than the half-depth of 1.20 m"),
+        "{log}"
+    );
+}
