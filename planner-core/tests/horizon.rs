@@ -5,7 +5,7 @@ use core::time::Duration;
 
 use nalgebra::Vector3;
 use planner_core::bnb::StdClock;
-use planner_core::dynamics::State;
+use planner_core::dynamics::{Disturbance, State};
 use planner_core::horizon::{Horizon, HorizonSettings, PlanSource};
 use planner_core::mission::Mission;
 use planner_core::route::plan_route;
@@ -121,4 +121,52 @@ fn bad_state_and_no_time_give_a_safe_input_not_a_panic() {
     // Braking decelerates.
     let after = m.dynamics.step(&moving, &u);
     assert!(after.velocity_mps.norm() < moving.velocity_mps.norm());
+}
+
+#[test]
+fn a_disturbance_moves_the_input_bounds_the_window_plans_within() {
+    // Moving at 10 m/s along -x, away from the face its targets are on, the window turns
+    // back. A push of 20 N along -x (a strong wind the flight controller cancels) leaves
+    // calm-air inputs of 35 - 20 = 15 N at most: the plan must turn within that, while the
+    // calm plan pushes harder.
+    let m = mission("paper-face-side");
+    let moving = State {
+        velocity_mps: Vector3::new(-10.0, 0.0, 0.0),
+        ..m.start
+    };
+    let clock = StdClock::new();
+    let budget = Duration::from_secs(5);
+    let most_x = |h: &Horizon| {
+        h.plan()
+            .inputs_n
+            .iter()
+            .map(|u| u.x)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let mut calm = Horizon::new(&m, plan_route(&m).unwrap(), HorizonSettings::default()).unwrap();
+    calm.step(&moving, &clock, budget);
+    assert!(most_x(&calm) > 20.0, "calm turns with {} N", most_x(&calm));
+
+    let mut windy = Horizon::new(&m, plan_route(&m).unwrap(), HorizonSettings::default()).unwrap();
+    let push = Disturbance {
+        force_n: Vector3::new(-20.0, 0.0, 0.0),
+        reserve_n: Vector3::zeros(),
+    };
+    let room = windy.set_disturbance(&push);
+    assert!((room - 15.0 / 35.0).abs() < 1e-12, "room left {room}");
+    let (u, report) = windy.step(&moving, &clock, budget);
+    assert!(matches!(
+        report.source,
+        PlanSource::Optimal | PlanSource::Incumbent { .. }
+    ));
+    let most = most_x(&windy);
+    assert!(most <= 15.0 + 1e-6, "turns with {most} N");
+    assert!(most > 14.9, "the bound binds: {most} N");
+    assert!(u.x <= 15.0 + 1e-6);
+    // The braking fallback keeps to the same bounds.
+    let mut fresh = Horizon::new(&m, plan_route(&m).unwrap(), HorizonSettings::default()).unwrap();
+    fresh.set_disturbance(&push);
+    let (u, report) = fresh.step(&moving, &clock, Duration::ZERO);
+    assert_eq!(report.source, PlanSource::Braking);
+    assert!((u.x - 15.0).abs() < 1e-9, "braking with {} N", u.x);
 }
