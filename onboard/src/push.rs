@@ -43,9 +43,11 @@ pub const MAX_ANGLE_COS: f64 = core::f64::consts::FRAC_1_SQRT_2;
 pub const MAX_EASING: f64 = 0.1;
 
 /// The least share of the still-air input a push may leave on any side of the hover and the
-/// vehicle still fly its mission: a quarter (on the paper's vehicle, 0.5 N to climb with,
-/// 0.8 m/s at most, which a 2.4 m/s downdraft leaves; horizontally, 39 m/s of wind).
-pub const MIN_ROOM_LEFT: f64 = 0.25;
+/// vehicle still fly its mission: a tenth (on the paper's vehicle 0.2 N to climb with,
+/// 0.3 m/s at most, which a 2.9 m/s downdraft leaves; horizontally, 47 m/s of wind). A
+/// quarter aborted 8 of 18 missions in moderate turbulence, whose downdrafts take 1.6 N of
+/// the 2.1 N for seconds at a time and pass.
+pub const MIN_ROOM_LEFT: f64 = 0.1;
 
 /// The periods a mission of period `dt_s` must be pushed for: [`PUSHED_S`] of them, at
 /// least 2, at most [`MAX_PUSHED_PERIODS`].
@@ -171,14 +173,14 @@ mod tests {
     fn a_disturbance_beyond_the_thrust_aborts_after_its_periods_and_a_gust_does_not() {
         let mut m = PushMonitor::new();
         for _ in 1..pushed_periods(1.0) {
-            assert!(!m.observe_hold(0.1, 1.0));
+            assert!(!m.observe_hold(0.05, 1.0));
         }
         // Room again (the gust is over): the count starts over.
         assert!(!m.observe_hold(MIN_ROOM_LEFT, 1.0));
         for _ in 1..pushed_periods(1.0) {
             assert!(!m.observe_hold(-0.2, 1.0));
         }
-        assert!(m.observe_hold(0.2, 1.0));
+        assert!(m.observe_hold(0.09, 1.0));
     }
 
     #[test]

@@ -332,16 +332,21 @@ impl Dynamics {
     }
 
     /// The model the windows plan on in `disturbance` (docs/design.md §10): the input
-    /// bounds in calm-air force, `[u_min + d + r, u_max + d - r]`, the rest unchanged. The
-    /// reserve `r` gives way, axis by axis, until the hover input `u_g` is within the bounds
-    /// with half of what is left on each side; when `d` alone leaves `u_g` outside them the
-    /// vehicle cannot be held ([`Dynamics::room_left`] is negative) and the bounds are the
-    /// shifted ones.
+    /// bounds in calm-air force, `[u_min + max(d, 0) + r, u_max + min(d, 0) - r]`, the rest
+    /// unchanged. A push takes the input it pushes against and gives none where it pushes
+    /// along: a steady wind's help is real, but a gust's is gone by the time a plan leans
+    /// on it, and an estimate cannot tell them apart in time (own-three-objects in
+    /// turbulence planned its descent's braking on an updraft's help and met the ground
+    /// when the updraft passed). The reserve `r` gives way, axis by axis, until the hover
+    /// input `u_g` is within the bounds with half of what is left on each side; when `d`
+    /// alone leaves `u_g` outside them the vehicle cannot be held ([`Dynamics::room_left`]
+    /// is negative) and the bounds are the shifted ones.
     pub fn under(&self, disturbance: &Disturbance) -> Dynamics {
         let (d, ug) = (disturbance.force_n, self.hover_input_n());
+        let zero = Vector3::zeros();
         let mut input = Bounds3 {
-            min: self.input_n.min + d,
-            max: self.input_n.max + d,
+            min: self.input_n.min + d.sup(&zero),
+            max: self.input_n.max + d.inf(&zero),
         };
         for i in 0..3 {
             let room = (ug[i] - input.min[i]).min(input.max[i] - ug[i]).max(0.0);
@@ -578,14 +583,15 @@ mod tests {
         let d = Dynamics::paper_evaluation();
         let ug = d.hover_input_n().z;
         // A 9 N push along +x (12 m/s of wind on the paper's vehicle), 1 N kept in reserve
-        // (1.5 N vertically): calm-air inputs from -35 + 9 + 1 to 35 + 9 - 1 along x.
+        // (1.5 N vertically): calm-air inputs from -35 + 9 + 1 to 35 - 1 along x (the push
+        // takes what it pushes against, gives nothing along).
         let wind = Disturbance {
             force_n: Vector3::new(9.0, 0.0, 0.0),
             reserve_n: Vector3::new(1.0, 1.0, 1.5),
         };
         let under = d.under(&wind);
         assert_eq!(under.input_n.min.x, -25.0);
-        assert_eq!(under.input_n.max.x, 43.0);
+        assert_eq!(under.input_n.max.x, 34.0);
         // Vertically the hover has 2.14 N above it: the reserve is capped at half of it.
         let room = d.input_n.max.z - ug;
         assert!(room < 2.0 * 1.5);

@@ -386,12 +386,21 @@ impl Horizon {
     }
 
     /// Plans from now on in `disturbance` (docs/design.md §10): the windows' input bounds and
-    /// the braking fallback's are the calm-air input it leaves ([`Dynamics::under`]). Returns
-    /// the share of the still-air input left around the hover ([`Dynamics::room_left`]).
+    /// the braking fallback's are the calm-air input it leaves ([`Dynamics::under`]), and so
+    /// are the speeds of the travel model the time to go is priced with. Returns
+    /// the share of the still-air input the push alone leaves around the hover
+    /// ([`Dynamics::room_left`]; the reserve is the windows' caution, not the vehicle's limit).
     pub fn set_disturbance(&mut self, disturbance: &Disturbance) -> f64 {
         self.dynamics = self.calm.under(disturbance);
         self.window.set_input_bounds(self.dynamics.input_n);
-        self.dynamics.room_left(&self.calm)
+        // The time to go and the targets in reach at the speeds the push leaves (a climb
+        // into a downdraft is slow, and not a stall).
+        self.model = TravelModel::new(&self.dynamics);
+        let push = Disturbance {
+            reserve_n: Vector3::zeros(),
+            ..*disturbance
+        };
+        self.calm.under(&push).room_left(&self.calm)
     }
 
     /// How far the progress monitor has escalated.

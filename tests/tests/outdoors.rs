@@ -106,7 +106,7 @@ fn a_downdraft_beyond_the_climb_margin_aborts_the_flight_with_its_reason() {
     assert!(end < 20.0, "ended at {end} s");
     let log = String::from_utf8_lossy(&run.stderr);
     assert!(
-        log.contains("of the thrust margin, less than 25%: aborting"),
+        log.contains("of the thrust margin, less than 10%: aborting"),
         "{log}"
     );
 }
