@@ -187,27 +187,6 @@ impl DisturbanceObserver {
     }
 }
 
-/// A disturbance for the log: nothing below a tenth of a newton, else the push and the
-/// reserve.
-pub struct Pushed(pub Disturbance);
-
-impl core::fmt::Display for Pushed {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        let Disturbance {
-            force_n: d,
-            reserve_n: r,
-        } = self.0;
-        if d.amax() >= 0.1 || r.amax() >= 0.1 {
-            write!(
-                f,
-                " push ({:.1}, {:.1}, {:.1}) N reserve ({:.1}, {:.1}, {:.1}) N",
-                d.x, d.y, d.z, r.x, r.y, r.z
-            )?;
-        }
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

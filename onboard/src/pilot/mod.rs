@@ -22,12 +22,16 @@ use crate::estimate::Estimator;
 use crate::flight::{Flight, Period, StartError, TrackingBound};
 use crate::journal::Journal;
 use crate::log::log;
-use crate::observer::{DisturbanceObserver, Pushed};
+use crate::observer::DisturbanceObserver;
 use crate::push::{PushMonitor, MIN_ROOM_LEFT, PUSHED_S};
 use crate::safety::check_state;
 use crate::setpoint::{holding, setpoint};
 use crate::shutter::{ShotNumber, Shutter};
 use crate::streaming::{Frozen, StreamState, StreamingClock};
+
+mod lines;
+
+use lines::{gap, mode_name, FlownWith, Pushed, Resumed, Streamed};
 
 /// The newest state received, good or not.
 #[derive(Debug, Clone, Copy)]
@@ -89,18 +93,6 @@ pub struct Pilot {
     statuses_sent: u64,
     status_due: bool,
     announced: (PlannerMode, HoldReason),
-}
-
-/// A short lower-case name of a mode, for the log.
-fn mode_name(mode: PlannerMode) -> &'static str {
-    match mode {
-        PlannerMode::WaitingForMission => "waiting for a mission",
-        PlannerMode::WaitingForState => "waiting for a state",
-        PlannerMode::Searching => "searching",
-        PlannerMode::ToGoal => "to goal",
-        PlannerMode::Done => "done",
-        PlannerMode::SafeHold => "safe hold",
-    }
 }
 
 impl Pilot {
@@ -679,64 +671,5 @@ impl Pilot {
             s.pictures_owed,
             s.pictures_refused
         );
-    }
-}
-
-/// What a flight flies with, for the log: the flight plan's origin and its settings.
-struct FlownWith<'a>(&'a Flight);
-
-impl core::fmt::Display for FlownWith<'_> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        let s = self.0.settings();
-        let origin = if self.0.mission().flight_plan().is_some() {
-            "the mission's flight plan"
-        } else {
-            "onboard's defaults"
-        };
-        let pricing = self
-            .0
-            .mission()
-            .flight_plan()
-            .map_or("sustained", |p| p.route_pricing.name());
-        write!(
-            f,
-            "flown with {origin}: {pricing} order, {} targets ahead, {} per step of time",
-            s.window.targets, s.visit_step_cost
-        )
-    }
-}
-
-/// `, resumed with N searched` when a flight starts with targets its journal says were
-/// searched.
-struct Resumed<'a>(&'a Flight);
-
-impl core::fmt::Display for Resumed<'_> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        let searched = self.0.route().searched;
-        if searched > 0 {
-            write!(f, ", resumed with {searched} searched")?;
-        }
-        Ok(())
-    }
-}
-
-/// ` streamed N` in a period's log line when setpoints were streamed during its solve.
-struct Streamed(u32);
-
-impl core::fmt::Display for Streamed {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        if self.0 > 0 {
-            write!(f, " streamed {}", self.0)?;
-        }
-        Ok(())
-    }
-}
-
-/// The relative gap of a period: 0 solved, the incumbent's, infinite without one.
-fn gap(source: &PlanSource) -> f64 {
-    match source {
-        PlanSource::Optimal => 0.0,
-        PlanSource::Incumbent { gap } => *gap,
-        PlanSource::Shifted | PlanSource::Braking => f64::INFINITY,
     }
 }
