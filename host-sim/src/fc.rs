@@ -268,6 +268,7 @@ mod tests {
             force_n: u,
             heading_rad: 0.0,
             camera_axis: [0.0, 1.0, 0.0],
+            run_id: 1,
         }
     }
 

@@ -17,7 +17,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// The version of this contract; bumped on any change to a type below.
-pub const CONTRACT_VERSION: u16 = 4;
+pub const CONTRACT_VERSION: u16 = 5;
 
 /// A message from a peer built on another contract version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -96,7 +96,7 @@ impl StateFlags {
 /// The vehicle's state, published by the flight controller (50 Hz in host-sim).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::VehicleState/4")]
+#[type_name("searchplan::VehicleState/5")]
 pub struct VehicleState {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
@@ -120,6 +120,25 @@ pub struct VehicleState {
     /// `[0, 0, m g]`). onboard estimates the unmodelled force (wind, a mass or thrust
     /// error) from it (docs/design.md §10). Before the first tick: the hover force.
     pub applied_force_n: [f64; 3],
+    /// The flight controller's run: drawn afresh at each start ([`new_run_id`]), never 0.
+    /// onboard echoes it in [`Setpoint::run_id`], so that a flight controller can tell the
+    /// answers to its own states from those to an earlier run's (a setpoint kept in the
+    /// service's history, or streamed by an onboard that flew the previous run).
+    pub run_id: u64,
+}
+
+/// A fresh [`VehicleState::run_id`]: 64 random bits from the standard library's hasher
+/// keys (seeded from the operating system per process) mixed with the clock, never 0 (the
+/// run id of an onboard that has had no state yet).
+pub fn new_run_id() -> u64 {
+    use std::hash::{BuildHasher, Hasher};
+    let mut hasher = std::collections::hash_map::RandomState::new().build_hasher();
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    hasher.write_u128(nanos);
+    hasher.write_u32(std::process::id());
+    hasher.finish().max(1)
 }
 
 wire_enum! {
@@ -137,7 +156,7 @@ wire_enum! {
 /// A setpoint, streamed by onboard (20 Hz by default; in lock-step, one per state).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("searchplan::Setpoint/3")]
+#[type_name("searchplan::Setpoint/4")]
 pub struct Setpoint {
     /// [`CONTRACT_VERSION`].
     pub version: u16,
@@ -166,6 +185,9 @@ pub struct Setpoint {
     pub heading_rad: f64,
     /// Unit vector the camera looks along (the gimbal may look down as well as ahead).
     pub camera_axis: [f64; 3],
+    /// The [`VehicleState::run_id`] of the newest state onboard had when it sent this; 0
+    /// before any. A flight controller flies only setpoints of its own run.
+    pub run_id: u64,
 }
 
 impl Setpoint {
@@ -444,6 +466,16 @@ mod tests {
         frame.write(&mut bytes);
         assert_eq!(UploadFrame::parse(&bytes), Some(frame));
         assert_eq!(UploadFrame::parse(&bytes[..7]), None);
+    }
+
+    #[test]
+    fn run_ids_are_fresh_and_never_zero() {
+        let ids: Vec<u64> = (0..100).map(|_| new_run_id()).collect();
+        assert!(ids.iter().all(|&id| id != 0));
+        let mut unique = ids.clone();
+        unique.sort_unstable();
+        unique.dedup();
+        assert_eq!(unique.len(), ids.len());
     }
 
     #[test]

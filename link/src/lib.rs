@@ -5,6 +5,8 @@
 //! - [`contract`]: the messages both sides exchange, and the checks of their version and codes.
 //! - [`services`]: the services, opened in one place with one set of QoS settings, and the
 //!   errors of opening them (one per operation, each carrying iceoryx2's own error).
+//! - [`cleanup`]: dead nodes removed at start, and nothing left behind after a clean exit.
 
+pub mod cleanup;
 pub mod contract;
 pub mod services;

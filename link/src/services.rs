@@ -9,6 +9,12 @@
 //! `global.prefix` (every file iceoryx2 makes starts with it) and its root the directory those
 //! files live in. Tests give every run its own prefix and root so they never cross-talk.
 //!
+//! Every service but the upload has a single writer: one publisher and one notifier
+//! ([`Channel::outlet`]). Two vehicles started on one prefix and root (two onboards with
+//! default settings, say) would otherwise each fly the other's setpoints; the second writer
+//! is refused at start instead, with [`PortError::Taken`] naming the prefix and root. The
+//! upload keeps [`MAX_UPLOADERS`] writers: a ground station and a monitor may both upload.
+//!
 //! Each operation has its own error, as in iceoryx2: [`LinkConfigError`] (the configuration),
 //! [`NodeError`] (the node), [`ServiceError`] (opening a service) and [`PortError`] (creating
 //! a port on one). Each carries iceoryx2's error as its `source()`; its text names what was
@@ -19,7 +25,7 @@ use std::path::PathBuf;
 use iceoryx2::config::Config;
 use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::port::listener::ListenerCreateError;
-use iceoryx2::port::notifier::NotifierCreateError;
+use iceoryx2::port::notifier::{Notifier, NotifierCreateError};
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::prelude::*;
@@ -189,6 +195,26 @@ pub enum PortError {
         #[source]
         source: ListenerCreateError,
     },
+    /// The service's one writer is another process's: a second flight controller or onboard
+    /// on the same prefix and root. iceoryx2's refusal (`ExceedsMaxSupportedPublishers` or
+    /// `ExceedsMaxSupportedNotifiers`) is the source.
+    #[error(
+        "{service} already has its one {writer} under prefix {prefix:?} and root {root:?}: \
+         another {writer} runs there (give each vehicle its own --prefix or --root)"
+    )]
+    Taken {
+        /// The service.
+        service: &'static str,
+        /// Who writes it: `flight controller` or `onboard`.
+        writer: &'static str,
+        /// The prefix in use.
+        prefix: String,
+        /// The root in use, as iceoryx2 has it.
+        root: String,
+        /// iceoryx2's refusal.
+        #[source]
+        source: Box<PortError>,
+    },
 }
 
 impl LinkConfig {
@@ -249,6 +275,57 @@ pub struct Channel<T: core::fmt::Debug + IceoryxSend + ?Sized + 'static> {
     pub data: publish_subscribe::PortFactory<ipc::Service, T, ()>,
     /// One notification per sample (or batch of samples) sent.
     pub event: event::PortFactory<ipc::Service>,
+    /// The service's name.
+    name: &'static str,
+    /// Who writes it, for [`PortError::Taken`].
+    writer: &'static str,
+    /// The prefix and root it lives under, for [`PortError::Taken`].
+    domain: (String, String),
+}
+
+/// The single writer's ports on a [`Channel`]: its publisher and its notifier.
+pub struct Outlet<T: core::fmt::Debug + ZeroCopySend + 'static> {
+    /// The samples.
+    pub publisher: Publisher<ipc::Service, T, ()>,
+    /// The notifications.
+    pub notifier: Notifier<ipc::Service>,
+}
+
+impl<T: core::fmt::Debug + ZeroCopySend + 'static> Channel<T> {
+    /// The service's one publisher and notifier; [`PortError::Taken`] when another process
+    /// holds them. `port` names them in other errors.
+    pub fn outlet(&self, port: &'static str) -> Result<Outlet<T>, PortError> {
+        let publisher = self.data.publisher_builder().create().map_err(|source| {
+            self.taken_if(
+                source == PublisherCreateError::ExceedsMaxSupportedPublishers,
+                PortError::Publisher { port, source },
+            )
+        })?;
+        let notifier = self.event.notifier_builder().create().map_err(|source| {
+            self.taken_if(
+                source == NotifierCreateError::ExceedsMaxSupportedNotifiers,
+                PortError::Notifier { port, source },
+            )
+        })?;
+        Ok(Outlet {
+            publisher,
+            notifier,
+        })
+    }
+
+    /// `error`, as [`PortError::Taken`] when `taken`.
+    fn taken_if(&self, taken: bool, error: PortError) -> PortError {
+        if !taken {
+            return error;
+        }
+        PortError::Taken {
+            service: self.name,
+            writer: self.writer,
+            prefix: self.domain.0.clone(),
+            root: self.domain.1.clone(),
+            source: Box::new(error),
+        }
+    }
 }
 
 /// Every service of the contract.
@@ -268,8 +345,12 @@ pub struct Services {
 /// Nodes that may hold a service at once: the flight controller, onboard, a restarted
 /// onboard whose dead predecessor is not cleaned up yet, a ground station and a monitor.
 const MAX_NODES: usize = 6;
-/// Publishers per service (a restarted peer overlaps its dead predecessor).
-const MAX_PUBLISHERS: usize = 3;
+/// Writers of every service but the upload: one, so that a second vehicle on the same
+/// prefix and root is refused rather than heard (a restarted peer's dead predecessor is
+/// cleaned up when its node is created, [`LinkConfig::node`]).
+const SINGLE_WRITER: usize = 1;
+/// Writers of the upload: a ground station, a monitor and a restarted one.
+pub const MAX_UPLOADERS: usize = 3;
 /// Subscribers per service.
 const MAX_SUBSCRIBERS: usize = 4;
 /// Samples a subscriber keeps unread. onboard observes every state, also those that arrive
@@ -296,16 +377,27 @@ fn publish_subscribe_error(
     }
 }
 
+/// The prefix and root of `node`'s domain, as iceoryx2 has them.
+fn domain(node: &Node<ipc::Service>) -> (String, String) {
+    let global = &node.config().global;
+    (
+        String::from_utf8_lossy(global.prefix.as_bytes()).into_owned(),
+        global.root_path().to_string(),
+    )
+}
+
+/// The single-writer service `name`, written by `writer`.
 fn channel<T: core::fmt::Debug + ZeroCopySend + 'static>(
     node: &Node<ipc::Service>,
-    name: &str,
+    name: &'static str,
+    writer: &'static str,
 ) -> Result<Channel<T>, ServiceError> {
     let service = service_name(name)?;
     let data = node
         .service_builder(&service)
         .publish_subscribe::<T>()
         .max_nodes(MAX_NODES)
-        .max_publishers(MAX_PUBLISHERS)
+        .max_publishers(SINGLE_WRITER)
         .max_subscribers(MAX_SUBSCRIBERS)
         .subscriber_max_buffer_size(BUFFER)
         .history_size(1)
@@ -314,20 +406,25 @@ fn channel<T: core::fmt::Debug + ZeroCopySend + 'static>(
         .map_err(publish_subscribe_error(name))?;
     Ok(Channel {
         data,
-        event: event_service(node, name)?,
+        event: event_service(node, name, SINGLE_WRITER)?,
+        name,
+        writer,
+        domain: domain(node),
     })
 }
 
+/// The event service beside `name`, with `notifiers` writers.
 fn event_service(
     node: &Node<ipc::Service>,
     name: &str,
+    notifiers: usize,
 ) -> Result<event::PortFactory<ipc::Service>, ServiceError> {
     let event_name = format!("{name}/event");
     let service = service_name(&event_name)?;
     node.service_builder(&service)
         .event()
         .max_nodes(MAX_NODES)
-        .max_notifiers(MAX_PUBLISHERS)
+        .max_notifiers(notifiers)
         .max_listeners(MAX_SUBSCRIBERS)
         .open_or_create()
         .map_err(|source| ServiceError::Event {
@@ -344,21 +441,24 @@ pub fn open_services(node: &Node<ipc::Service>) -> Result<Services, ServiceError
         .service_builder(&service)
         .publish_subscribe::<[u8]>()
         .max_nodes(MAX_NODES)
-        .max_publishers(MAX_PUBLISHERS)
+        .max_publishers(MAX_UPLOADERS)
         .max_subscribers(MAX_SUBSCRIBERS)
         .subscriber_max_buffer_size(BUFFER)
         .history_size(0)
         .open_or_create()
         .map_err(publish_subscribe_error(upload_name))?;
     Ok(Services {
-        state: channel(node, "searchplan/vehicle/state")?,
-        setpoint: channel(node, "searchplan/onboard/setpoint")?,
-        status: channel(node, "searchplan/onboard/status")?,
+        state: channel(node, "searchplan/vehicle/state", "flight controller")?,
+        setpoint: channel(node, "searchplan/onboard/setpoint", "onboard")?,
+        status: channel(node, "searchplan/onboard/status", "onboard")?,
         upload: Channel {
             data: upload,
-            event: event_service(node, upload_name)?,
+            event: event_service(node, upload_name, MAX_UPLOADERS)?,
+            name: upload_name,
+            writer: "ground station",
+            domain: domain(node),
         },
-        reply: channel(node, "searchplan/mission/reply")?,
+        reply: channel(node, "searchplan/mission/reply", "onboard")?,
     })
 }
 

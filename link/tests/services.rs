@@ -1,6 +1,11 @@
-//! The services open from two nodes with one configuration, carry a state and an upload, and
-//! stay apart from another prefix.
+//! The services open from two nodes with one configuration, carry a state and an upload, stay
+//! apart from another prefix, have one writer each (the upload several), and leave nothing
+//! behind after a clean exit.
 
+use core::error::Error;
+
+use iceoryx2::port::publisher::PublisherCreateError;
+use searchplan_link::cleanup::Leftovers;
 use searchplan_link::contract::{StateFlags, UploadFrame, VehicleState, CONTRACT_VERSION};
 use searchplan_link::services::{open_services, upload_publisher, LinkConfig};
 
@@ -25,6 +30,7 @@ fn state(sequence: u64) -> VehicleState {
         flags: StateFlags(StateFlags::LOCK_STEP),
         shots_taken: 0,
         applied_force_n: [0.0, 0.0, 32.9],
+        run_id: 1,
     }
 }
 
@@ -91,4 +97,116 @@ fn another_prefix_sees_nothing() {
     ));
     std::fs::remove_dir_all(root_a).ok();
     std::fs::remove_dir_all(root_b).ok();
+}
+
+/// The entries of the system's shared-memory folder whose names start with `prefix`.
+fn shared_memory_of(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .expect("the shared-memory folder")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|name| name.starts_with(prefix))
+        .collect()
+}
+
+#[test]
+fn a_second_writer_is_refused_naming_the_prefix_and_root_and_the_first_one_s_exit_frees_it() {
+    let (config, root) = isolated("writer");
+    let first = config.node("fc").unwrap();
+    let second = config.node("fc2").unwrap();
+    let first_services = open_services(&first).unwrap();
+    let second_services = open_services(&second).unwrap();
+    let outlet = first_services.state.outlet("state publisher").unwrap();
+
+    let error = second_services
+        .state
+        .outlet("state publisher")
+        .err()
+        .expect("a second writer of the states");
+    let text = error.to_string();
+    let root_text = root.display().to_string();
+    assert!(
+        text.starts_with("searchplan/vehicle/state already has its one flight controller")
+            && text.contains(&format!("prefix {:?}", config.prefix))
+            && text.contains(&format!("root {root_text:?}")),
+        "{text}"
+    );
+    // The chain: the port that was refused, then iceoryx2's error.
+    let port = error.source().expect("the port refused");
+    assert_eq!(
+        port.to_string(),
+        "state publisher: ExceedsMaxSupportedPublishers"
+    );
+    assert_eq!(
+        port.source()
+            .and_then(|s| s.downcast_ref::<PublisherCreateError>()),
+        Some(&PublisherCreateError::ExceedsMaxSupportedPublishers)
+    );
+    // Every onboard service has one writer too.
+    let _setpoints = first_services
+        .setpoint
+        .outlet("setpoint publisher")
+        .unwrap();
+    let error = second_services
+        .setpoint
+        .outlet("setpoint publisher")
+        .err()
+        .expect("a second writer of the setpoints");
+    assert!(error.to_string().contains("its one onboard"), "{error}");
+    // The upload has several.
+    let _a = upload_publisher(&first_services).unwrap();
+    let _b = upload_publisher(&second_services).unwrap();
+
+    drop(outlet);
+    second_services
+        .state
+        .outlet("state publisher")
+        .expect("the writer is free once the first has gone");
+    drop((
+        _setpoints,
+        _a,
+        _b,
+        first_services,
+        second_services,
+        first,
+        second,
+    ));
+    std::fs::remove_dir_all(root).ok();
+}
+
+#[test]
+fn a_clean_exit_leaves_nothing_in_the_shared_memory_folder_or_the_root() {
+    let (config, root) = isolated("clean");
+    assert_eq!(shared_memory_of(&config.prefix), Vec::<String>::new());
+    let fc = config.node("fc").unwrap();
+    let planner = config.node("planner").unwrap();
+    let fc_services = open_services(&fc).unwrap();
+    let planner_services = open_services(&planner).unwrap();
+    let outlet = fc_services.state.outlet("state publisher").unwrap();
+    let subscriber = planner_services
+        .state
+        .data
+        .subscriber_builder()
+        .create()
+        .unwrap();
+    outlet.publisher.send_copy(state(3)).unwrap();
+    assert!(subscriber.receive().unwrap().is_some());
+    // The listing sees iceoryx2's files: a test that cannot see them cannot pass.
+    assert!(!shared_memory_of(&config.prefix).is_empty());
+    assert_eq!(
+        config.remove_leftovers(),
+        Ok(Leftovers::InUse { nodes: 2 }),
+        "nothing is removed under live nodes"
+    );
+
+    drop((subscriber, outlet, fc_services, planner_services, fc));
+    assert_eq!(config.remove_leftovers(), Ok(Leftovers::InUse { nodes: 1 }));
+    drop(planner);
+    assert_eq!(config.remove_leftovers(), Ok(Leftovers::Removed));
+    assert_eq!(shared_memory_of(&config.prefix), Vec::<String>::new());
+    let left: Vec<_> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(left.is_empty(), "left in the root: {left:?}");
+    std::fs::remove_dir_all(root).ok();
 }

@@ -25,14 +25,15 @@ fn main() -> ExitCode {
         },
         None => None,
     };
+    let link = settings.link.clone();
     let mut runner = match Runner::new(settings, mission) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("onboard: cannot open the services: {e}");
+            eprintln!("onboard: cannot start: {e}");
             return ExitCode::FAILURE;
         }
     };
-    match runner.run() {
+    let code = match runner.run() {
         Ok(stop) => {
             runner.pilot().log_stop(stop.as_str());
             ExitCode::SUCCESS
@@ -41,5 +42,12 @@ fn main() -> ExitCode {
             runner.pilot().log_stop(&format!("error: {e}"));
             ExitCode::FAILURE
         }
+    };
+    // The node is gone with the runner; what iceoryx2 keeps after it goes too, unless a peer
+    // still runs in the domain (docs/protocol.md, "Clean starts and exits").
+    drop(runner);
+    if let Err(e) = link.remove_leftovers() {
+        eprintln!("onboard: {e}");
     }
+    code
 }

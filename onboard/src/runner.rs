@@ -6,16 +6,19 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::{
     WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError, WaitSetRunResult,
 };
 use planner_core::mission::Mission;
-use searchplan_link::contract::{PlannerStatus, Setpoint, UploadReply};
+use searchplan_link::cleanup::{CleanupError, DeadNodes};
+use searchplan_link::contract::{
+    check_version, PlannerStatus, Setpoint, UploadReply, VehicleState,
+};
 use searchplan_link::services::{
-    open_services, Channel, NodeError, PortError, ServiceError, Services,
+    open_services, Channel, NodeError, Outlet, PortError, ServiceError, Services,
 };
 
 use crate::config::Settings;
@@ -42,23 +45,28 @@ impl Stop {
     }
 }
 
-/// The node or a service of [`Runner::new`] could not be opened.
+/// The node, a service or a port of [`Runner::new`] could not be opened, or the dead nodes
+/// of the domain could not be cleaned.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum StartError {
+    /// The dead nodes.
+    #[error(transparent)]
+    Cleanup(#[from] CleanupError),
     /// The node.
     #[error(transparent)]
     Node(#[from] NodeError),
     /// A service.
     #[error(transparent)]
     Service(#[from] ServiceError),
+    /// A port on one of the services: [`PortError::Taken`] when another onboard runs on the
+    /// same prefix and root.
+    #[error(transparent)]
+    Port(#[from] PortError),
 }
 
 /// The loop of [`Runner::run`] could not be set up, or its wait failed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum RunError {
-    /// A port on one of the services.
-    #[error(transparent)]
-    Port(#[from] PortError),
     /// iceoryx2 could not create the `WaitSet`.
     #[error("waitset: {source:?}")]
     WaitSet {
@@ -89,32 +97,24 @@ fn attach_error(attachment: &'static str) -> impl FnOnce(WaitSetAttachmentError)
 }
 
 /// A publisher and the notifier that announces its samples.
-struct Outlet<T: core::fmt::Debug + ZeroCopySend + 'static> {
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
+struct Sender<T: core::fmt::Debug + ZeroCopySend + 'static> {
+    outlet: Outlet<T>,
     failures: u64,
 }
 
-impl<T: core::fmt::Debug + ZeroCopySend + Copy + 'static> Outlet<T> {
+impl<T: core::fmt::Debug + ZeroCopySend + Copy + 'static> Sender<T> {
+    /// The single writer of `channel` ([`PortError::Taken`] when another onboard is).
     fn new(channel: &Channel<T>, port: &'static str) -> Result<Self, PortError> {
         Ok(Self {
-            publisher: channel
-                .data
-                .publisher_builder()
-                .create()
-                .map_err(|source| PortError::Publisher { port, source })?,
-            notifier: channel
-                .event
-                .notifier_builder()
-                .create()
-                .map_err(|source| PortError::Notifier { port, source })?,
+            outlet: channel.outlet(port)?,
             failures: 0,
         })
     }
 
     /// Publishes `value` and notifies; a failure is counted and logged the first time.
     fn send(&mut self, value: T, what: &str) {
-        let sent = self.publisher.send_copy(value).is_ok() && self.notifier.notify().is_ok();
+        let sent =
+            self.outlet.publisher.send_copy(value).is_ok() && self.outlet.notifier.notify().is_ok();
         if !sent {
             if self.failures == 0 {
                 log!("cannot publish the {what} (further failures are counted, not logged)");
@@ -124,27 +124,117 @@ impl<T: core::fmt::Debug + ZeroCopySend + Copy + 'static> Outlet<T> {
     }
 }
 
+/// The setpoints, each stamped with the run id of the newest state of a known version
+/// (docs/protocol.md, "Run id"): the flight controller flies only those of its own run.
+struct Answers {
+    sender: Sender<Setpoint>,
+    run_id: u64,
+}
+
+impl Answers {
+    /// Takes the run id of `state` unless its version is another's (then nothing in it is
+    /// trusted, and the newest trusted run id stands).
+    fn observe(&mut self, state: &VehicleState) {
+        if check_version(state.version).is_ok() {
+            self.run_id = state.run_id;
+        }
+    }
+
+    fn send(&mut self, mut setpoint: Setpoint) {
+        setpoint.run_id = self.run_id;
+        self.sender.send(setpoint, "setpoint");
+    }
+}
+
+/// Onboard's ports: made at start, so that a second onboard on the same prefix and root is
+/// refused before it sends anything.
+struct Ports {
+    states: Subscriber<ipc::Service, VehicleState, ()>,
+    state_events: Listener<ipc::Service>,
+    uploads: Subscriber<ipc::Service, [u8], ()>,
+    upload_events: Listener<ipc::Service>,
+    setpoints: Answers,
+    statuses: Sender<PlannerStatus>,
+    replies: Sender<UploadReply>,
+}
+
+impl Ports {
+    fn open(s: &Services) -> Result<Self, PortError> {
+        // The writers first: a second onboard is refused before it reads anything.
+        let setpoints = Answers {
+            sender: Sender::new(&s.setpoint, "setpoint publisher")?,
+            run_id: 0,
+        };
+        let statuses = Sender::new(&s.status, "status publisher")?;
+        let replies = Sender::new(&s.reply, "reply publisher")?;
+        let subscriber = |port: &'static str| move |source| PortError::Subscriber { port, source };
+        let listener = |port: &'static str| move |source| PortError::Listener { port, source };
+        Ok(Self {
+            states: s
+                .state
+                .data
+                .subscriber_builder()
+                .create()
+                .map_err(subscriber("state subscriber"))?,
+            state_events: s
+                .state
+                .event
+                .listener_builder()
+                .create()
+                .map_err(listener("state listener"))?,
+            uploads: s
+                .upload
+                .data
+                .subscriber_builder()
+                .create()
+                .map_err(subscriber("upload subscriber"))?,
+            upload_events: s
+                .upload
+                .event
+                .listener_builder()
+                .create()
+                .map_err(listener("upload listener"))?,
+            setpoints,
+            statuses,
+            replies,
+        })
+    }
+}
+
 /// The onboard process: its node, its services and its [`Pilot`].
 pub struct Runner {
     settings: Settings,
+    /// Dropped before the services and the node (fields drop in order).
+    ports: Ports,
+    _services: Services,
     /// The node the services live on.
     node: Node<ipc::Service>,
-    services: Services,
     pilot: Pilot,
     stop: Arc<AtomicBool>,
 }
 
 impl Runner {
-    /// Opens the services of `settings.link`; `mission` is flown from the first good state
-    /// (none: wait for an upload).
+    /// Removes the domain's dead nodes (an onboard killed before this one), opens the
+    /// services of `settings.link` and onboard's ports on them; `mission` is flown from the
+    /// first good state (none: wait for an upload).
     pub fn new(settings: Settings, mission: Option<Mission>) -> Result<Self, StartError> {
+        let dead = settings.link.remove_dead_nodes()?;
+        if dead != DeadNodes::default() {
+            log!(
+                "removed the stale resources of {} dead node(s) ({} could not be removed)",
+                dead.removed,
+                dead.failed
+            );
+        }
         let node = settings.link.node("onboard")?;
         let services = open_services(&node)?;
+        let ports = Ports::open(&services)?;
         let pilot = Pilot::new(&settings, mission);
         Ok(Self {
             settings,
+            ports,
+            _services: services,
             node,
-            services,
             pilot,
             stop: Arc::new(AtomicBool::new(false)),
         })
@@ -163,56 +253,24 @@ impl Runner {
 
     /// Runs until SIGINT, SIGTERM or the stop flag.
     pub fn run(&mut self) -> Result<Stop, RunError> {
-        let s = &self.services;
-        let states = s
-            .state
-            .data
-            .subscriber_builder()
-            .create()
-            .map_err(|source| PortError::Subscriber {
-                port: "state subscriber",
-                source,
-            })?;
-        let state_events = s
-            .state
-            .event
-            .listener_builder()
-            .create()
-            .map_err(|source| PortError::Listener {
-                port: "state listener",
-                source,
-            })?;
-        let uploads = s
-            .upload
-            .data
-            .subscriber_builder()
-            .create()
-            .map_err(|source| PortError::Subscriber {
-                port: "upload subscriber",
-                source,
-            })?;
-        let upload_events = s
-            .upload
-            .event
-            .listener_builder()
-            .create()
-            .map_err(|source| PortError::Listener {
-                port: "upload listener",
-                source,
-            })?;
-        let mut setpoints = Outlet::<Setpoint>::new(&s.setpoint, "setpoint publisher")?;
-        let mut statuses = Outlet::<PlannerStatus>::new(&s.status, "status publisher")?;
-        let mut replies = Outlet::<UploadReply>::new(&s.reply, "reply publisher")?;
-
+        let Ports {
+            states,
+            state_events,
+            uploads,
+            upload_events,
+            setpoints,
+            statuses,
+            replies,
+        } = &mut self.ports;
         let waitset = WaitSetBuilder::new()
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<ipc::Service>()
             .map_err(|source| RunError::WaitSet { source })?;
         let state_guard = waitset
-            .attach_deadline(&state_events, self.settings.state_timeout)
+            .attach_deadline(&*state_events, self.settings.state_timeout)
             .map_err(attach_error("state deadline"))?;
         let upload_guard = waitset
-            .attach_notification(&upload_events)
+            .attach_notification(&*upload_events)
             .map_err(attach_error("upload notification"))?;
         let tick_guard = waitset
             .attach_interval(self.settings.setpoint_interval)
@@ -252,8 +310,9 @@ impl Runner {
                 // States that arrive during a period's solve wait in the subscriber's
                 // buffer and are handled after it, here; the setpoints due during the
                 // solve are sent from inside it.
-                let mut send = |setpoint: Setpoint| setpoints.send(setpoint, "setpoint");
                 while let Ok(Some(sample)) = states.receive() {
+                    setpoints.observe(sample.payload());
+                    let mut send = |setpoint: Setpoint| setpoints.send(setpoint);
                     if let Some(setpoint) = pilot.on_state(sample.payload(), &mut send) {
                         send(setpoint);
                     }
@@ -263,7 +322,7 @@ impl Runner {
                 pilot.on_silence();
             } else if id.has_event_from(&tick_guard) {
                 if let Some(setpoint) = pilot.on_tick() {
-                    setpoints.send(setpoint, "setpoint");
+                    setpoints.send(setpoint);
                 }
             } else if id.has_event_from(&upload_guard) {
                 let _ = upload_events.try_wait(|_| {});

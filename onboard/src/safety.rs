@@ -46,6 +46,7 @@ mod tests {
             flags: StateFlags::default(),
             shots_taken: 0,
             applied_force_n: [0.0, 0.0, 32.9],
+            run_id: 1,
         }
     }
 

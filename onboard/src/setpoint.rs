@@ -53,8 +53,8 @@ pub fn plan_at(plan: &WindowPlan, dynamics: &Dynamics, elapsed_s: f64) -> PlanPo
     }
 }
 
-/// A setpoint of `mode` for FC time `time_s`, with no sequence numbers and no picture yet
-/// (the caller stamps those).
+/// A setpoint of `mode` for FC time `time_s`, with no sequence numbers, no picture and no run
+/// id yet (the callers stamp those).
 pub fn setpoint(mode: SetpointMode, time_s: f64, point: &PlanPoint, heading_rad: f64) -> Setpoint {
     Setpoint {
         version: CONTRACT_VERSION,
@@ -68,6 +68,7 @@ pub fn setpoint(mode: SetpointMode, time_s: f64, point: &PlanPoint, heading_rad:
         force_n: point.input_n.into(),
         heading_rad,
         camera_axis: [0.0; 3],
+        run_id: 0,
     }
 }
 

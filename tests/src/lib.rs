@@ -9,6 +9,11 @@
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ipc;
+use searchplan_link::contract::{PlannerMode, PlannerStatus};
 
 /// The workspace root.
 pub const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
@@ -123,6 +128,39 @@ impl Drop for Isolation {
     fn drop(&mut self) {
         std::fs::remove_dir_all(&self.root).ok();
     }
+}
+
+/// The first status with `still(status)` true, within 120 s.
+pub fn wait_for_status(
+    statuses: &Subscriber<ipc::Service, PlannerStatus, ()>,
+    still: impl Fn(&PlannerStatus) -> bool,
+    what: &str,
+) -> PlannerStatus {
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while Instant::now() < deadline {
+        while let Some(sample) = statuses.receive().unwrap() {
+            if still(sample.payload()) {
+                return *sample.payload();
+            }
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    panic!("no status {what} within 120 s");
+}
+
+/// Searching with targets left: the mission is flying.
+pub fn searching(s: &PlannerStatus) -> bool {
+    s.mode() == Ok(PlannerMode::Searching) && s.targets_visited < s.targets_total
+}
+
+/// The entries of the system's shared-memory folder (where iceoryx2 keeps its segments on
+/// Linux) whose names start with `prefix`.
+pub fn shared_memory_of(prefix: &str) -> Vec<String> {
+    std::fs::read_dir("/dev/shm")
+        .expect("the shared-memory folder")
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|name| name.starts_with(prefix))
+        .collect()
 }
 
 /// Sends `signal` to `child` and waits for it.

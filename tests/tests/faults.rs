@@ -5,9 +5,9 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use planner_core::mission::Mission;
-use searchplan_link::contract::{PlannerMode, PlannerStatus, UploadFrame, UploadReply};
+use searchplan_link::contract::{UploadFrame, UploadReply};
 use searchplan_link::services::{open_services, upload_publisher};
-use searchplan_tests::{assert_passed, stop, Isolation, ROOT};
+use searchplan_tests::{assert_passed, searching, stop, wait_for_status, Isolation, ROOT};
 
 const SIDE: &str = "missions/paper-face-side.toml";
 
@@ -135,33 +135,6 @@ fn reply_to(
         }
     }
     panic!("no reply to upload {id}");
-}
-
-/// The first status with `still(status)` true, within 120 s.
-fn wait_for_status(
-    statuses: &iceoryx2::port::subscriber::Subscriber<
-        iceoryx2::prelude::ipc::Service,
-        PlannerStatus,
-        (),
-    >,
-    still: impl Fn(&PlannerStatus) -> bool,
-    what: &str,
-) -> PlannerStatus {
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while Instant::now() < deadline {
-        while let Some(sample) = statuses.receive().unwrap() {
-            if still(sample.payload()) {
-                return *sample.payload();
-            }
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    panic!("no status {what} within 120 s");
-}
-
-/// Searching with targets left: the mission is flying.
-fn searching(s: &PlannerStatus) -> bool {
-    s.mode() == Ok(PlannerMode::Searching) && s.targets_visited < s.targets_total
 }
 
 #[test]

@@ -11,6 +11,9 @@ use planner_core::mission::Mission;
 use super::error::FlyError;
 use super::options::FlyOptions;
 
+/// The file in the root that a child onboard reads its mission from.
+pub(super) const MISSION_FILE: &str = "mission.toml";
+
 /// The onboard child and how to start it again; with `--connect`, neither.
 pub(super) struct Onboard {
     command: Option<(PathBuf, Vec<String>)>,
@@ -34,7 +37,7 @@ impl Onboard {
         prefix: &str,
         root: &Path,
     ) -> Result<Self, FlyError> {
-        let mission_file = root.join("mission.toml");
+        let mission_file = root.join(MISSION_FILE);
         let text = mission.to_toml_string().map_err(FlyError::MissionText)?;
         std::fs::write(&mission_file, text).map_err(|source| FlyError::MissionFile {
             path: mission_file.clone(),

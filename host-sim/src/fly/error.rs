@@ -8,6 +8,7 @@ use iceoryx2::port::{LoanError, SendError};
 use planner_core::horizon::PlanError;
 use planner_core::mission::{MissionError, UploadError};
 use planner_core::route::RouteError;
+use searchplan_link::cleanup::CleanupError;
 use searchplan_link::services::{NodeError, PortError, ServiceError};
 
 use crate::report::WriteError;
@@ -58,6 +59,10 @@ pub enum FlyError {
         #[source]
         source: io::Error,
     },
+    /// The dead nodes of the domain could not be removed, or what iceoryx2 leaves after a
+    /// clean exit.
+    #[error(transparent)]
+    Cleanup(#[from] CleanupError),
     /// The FC's node could not be created.
     #[error(transparent)]
     Node(#[from] NodeError),

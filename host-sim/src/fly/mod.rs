@@ -42,10 +42,11 @@ use planner_core::horizon::{plan_flight, HorizonSettings};
 use planner_core::mission::Mission;
 use planner_core::rehearsal::choose;
 use planner_core::route::{Route, Searched};
+use searchplan_link::services::LinkConfig;
 
 use crate::report::RehearsalFigures;
 
-use child::Onboard;
+use child::{Onboard, MISSION_FILE};
 pub use error::FlyError;
 pub use flown::FlownFlight;
 pub use options::{
@@ -98,10 +99,29 @@ pub fn fly(mission: &Mission, opts: &FlyOptions) -> Result<FlownFlight, FlyError
         source,
     })?;
     let result = fly_in(mission, opts, route, &prefix, &root);
+    if !opts.connect {
+        // The child's mission file and its journal of pictures (the default one) are this
+        // flight's: a later flight resumes nothing from them.
+        for file in [
+            root.join(MISSION_FILE),
+            root.join(format!("{prefix}progress")),
+        ] {
+            std::fs::remove_file(file).ok();
+        }
+    }
+    // The FC's node is gone with `fly_in`'s ports, the child onboard has exited: what
+    // iceoryx2 keeps after them goes too, unless a connected onboard still runs there.
+    let cleaned = LinkConfig {
+        prefix,
+        root: Some(root.clone()),
+    }
+    .remove_leftovers();
     if own_root {
         std::fs::remove_dir_all(&root).ok();
     }
-    result
+    let flown = result?;
+    cleaned?;
+    Ok(flown)
 }
 
 /// Flies `mission` with the link under `prefix` and `root`: opens the ports, starts (or

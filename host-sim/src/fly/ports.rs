@@ -12,8 +12,11 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use planner_core::limits::MAX_MISSION_BYTES;
 use planner_core::mission::Mission;
+use searchplan_link::cleanup::DeadNodes;
 use searchplan_link::contract::{PlannerStatus, Setpoint, UploadFrame, UploadReply, VehicleState};
-use searchplan_link::services::{open_services, upload_publisher, LinkConfig, PortError, Services};
+use searchplan_link::services::{
+    open_services, upload_publisher, LinkConfig, Outlet, PortError, Services,
+};
 
 use super::child::Onboard;
 use super::error::FlyError;
@@ -32,36 +35,33 @@ pub(super) struct Ports {
 }
 
 impl Ports {
-    /// The node `host-sim-fc` under `prefix` and `root`, every service of the contract and
-    /// the FC's ports on them.
+    /// The node `host-sim-fc` under `prefix` and `root`, after the dead nodes of that
+    /// domain are removed (an onboard killed in an earlier flight), every service of the
+    /// contract and the FC's ports on them.
     pub(super) fn open(prefix: &str, root: &Path) -> Result<Self, FlyError> {
         let config = LinkConfig {
             prefix: prefix.to_owned(),
             root: Some(root.to_path_buf()),
         };
+        let dead = config.remove_dead_nodes()?;
+        if dead != DeadNodes::default() {
+            eprintln!(
+                "host-sim: removed the stale resources of {} dead node(s) ({} could not be \
+                 removed)",
+                dead.removed, dead.failed
+            );
+        }
         let node = config.node("host-sim-fc")?;
         let services = open_services(&node)?;
         let subscriber = |port: &'static str| {
             move |source| FlyError::Port(PortError::Subscriber { port, source })
         };
-        let state_pub = services
-            .state
-            .data
-            .publisher_builder()
-            .create()
-            .map_err(|source| PortError::Publisher {
-                port: "state publisher",
-                source,
-            })?;
-        let state_note = services
-            .state
-            .event
-            .notifier_builder()
-            .create()
-            .map_err(|source| PortError::Notifier {
-                port: "state notifier",
-                source,
-            })?;
+        // The state's single writer first: a second flight controller on this prefix and
+        // root is refused here, naming them, before it reads anything.
+        let Outlet {
+            publisher: state_pub,
+            notifier: state_note,
+        } = services.state.outlet("state publisher")?;
         let sp_sub = services
             .setpoint
             .data

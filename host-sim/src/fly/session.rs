@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use planner_core::mission::Mission;
 use planner_core::route::Route;
 use searchplan_link::contract::{
-    HoldReason, PlannerMode, PlannerStatus, Setpoint, VehicleState, CONTRACT_VERSION,
+    new_run_id, HoldReason, PlannerMode, PlannerStatus, Setpoint, VehicleState, CONTRACT_VERSION,
 };
 
 use super::child::Onboard;
@@ -84,6 +84,7 @@ impl<'a> Session<'a> {
             air: Air::new(d),
             bias: PositionBias::new(d.noise_bias_m, SplitMix64::new(d.seed ^ BIAS_STREAM)),
             intake: Intake {
+                run_id: new_run_id(),
                 drops: SplitMix64::new(d.seed ^ 0x5E7_9017),
                 drop_rate: d.drop_rate,
                 gaps: Vec::new(),
@@ -102,6 +103,7 @@ impl<'a> Session<'a> {
                 setpoints_received: 0,
                 setpoints_dropped: 0,
                 setpoints_refused: 0,
+                setpoints_other_run: 0,
                 lock_step_timeouts: 0,
                 statuses: 0,
                 hold_reasons_seen: Vec::new(),
@@ -237,6 +239,7 @@ impl<'a> Session<'a> {
             flags: self.fc.flags(self.link.lock_step),
             shots_taken: self.fc.shots_taken(),
             applied_force_n: self.fc.applied_force_n().into(),
+            run_id: self.intake.run_id,
         };
         self.sequence += 1;
         self.ports
@@ -394,8 +397,11 @@ impl<'a> Session<'a> {
     }
 }
 
-/// The setpoints coming in: drops, gaps.
+/// The setpoints coming in: this run's only, drops, gaps.
 struct Intake {
+    /// This flight controller's run ([`VehicleState::run_id`]): a setpoint carrying another
+    /// is an answer to another run's states, not flown.
+    run_id: u64,
     drops: SplitMix64,
     drop_rate: f64,
     gaps: Vec<f64>,
@@ -405,8 +411,9 @@ struct Intake {
 }
 
 impl Intake {
-    /// Takes every setpoint waiting at FC time `t`; `answered` when one answers state
-    /// `next_sequence - 1`. True when any came.
+    /// Takes every setpoint of this run waiting at FC time `t` (those of another run are
+    /// counted, not flown); `answered` when one answers state `next_sequence - 1`. True when
+    /// any of this run came.
     fn drain(
         &mut self,
         sub: &Subscriber<ipc::Service, Setpoint, ()>,
@@ -420,6 +427,10 @@ impl Intake {
         while let Ok(Some(sample)) = sub.receive() {
             let sp = *sample.payload();
             drop(sample);
+            if sp.run_id != self.run_id {
+                link.setpoints_other_run += 1;
+                continue;
+            }
             any = true;
             let now = Instant::now();
             if let Some(prev) = self.last_wall {

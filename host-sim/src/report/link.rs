@@ -48,6 +48,9 @@ pub struct LinkFigures {
     pub setpoints_dropped: u64,
     /// Setpoints refused (version, mode, non-finite).
     pub setpoints_refused: u64,
+    /// Setpoints of another run of the flight controller (their `run_id` is not this
+    /// run's): answers to an earlier run's states, counted and not flown.
+    pub setpoints_other_run: u64,
     /// States whose answer did not come within the lock-step wait.
     pub lock_step_timeouts: u64,
     /// Statuses received.

@@ -19,7 +19,8 @@ use onboard::runner::{Runner, Stop};
 use planner_core::dynamics::{Dynamics, State};
 use planner_core::mission::Mission;
 use searchplan_link::contract::{
-    PlannerStatus, Setpoint, StateFlags, UploadFrame, UploadReply, VehicleState, CONTRACT_VERSION,
+    new_run_id, PlannerStatus, Setpoint, StateFlags, UploadFrame, UploadReply, VehicleState,
+    CONTRACT_VERSION,
 };
 use searchplan_link::services::{open_services, upload_publisher, LinkConfig, Services};
 
@@ -133,6 +134,8 @@ pub struct FakeFc {
     /// The force reported applied ([`VehicleState::applied_force_n`]): the hover force of the
     /// paper's vehicle, then the force of the setpoint followed.
     pub applied_force_n: [f64; 3],
+    /// This fake's run ([`VehicleState::run_id`]), which onboard must echo.
+    pub run_id: u64,
     /// Every status received so far.
     pub status_log: Vec<PlannerStatus>,
 }
@@ -166,6 +169,7 @@ impl FakeFc {
             flags: StateFlags::LOCK_STEP,
             shots_taken: 0,
             applied_force_n: Dynamics::paper_evaluation().hover_input_n().into(),
+            run_id: new_run_id(),
             status_log: Vec::new(),
         }
     }
@@ -183,6 +187,7 @@ impl FakeFc {
             flags: StateFlags(self.flags),
             shots_taken: self.shots_taken,
             applied_force_n: self.applied_force_n,
+            run_id: self.run_id,
         }
     }
 
@@ -227,12 +232,16 @@ impl FakeFc {
         out
     }
 
-    /// Sends `message` and waits for the setpoint answering it (lock-step).
+    /// Sends `message` and waits for the setpoint answering it (lock-step), which echoes
+    /// the message's run id.
     pub fn exchange(&mut self, message: VehicleState) -> Setpoint {
-        let sequence = message.sequence;
+        let (sequence, run_id) = (message.sequence, message.run_id);
         self.publish(message);
-        self.setpoint_where(Duration::from_secs(30), |s| s.state_sequence == sequence)
-            .unwrap_or_else(|| panic!("no setpoint answered state {sequence}"))
+        let answer = self
+            .setpoint_where(Duration::from_secs(30), |s| s.state_sequence == sequence)
+            .unwrap_or_else(|| panic!("no setpoint answered state {sequence}"));
+        assert_eq!(answer.run_id, run_id, "the answer to state {sequence}");
+        answer
     }
 
     /// One lock-step exchange from the current state, then the vehicle moves for one state

@@ -1,0 +1,124 @@
+//! The link across the processes (docs/protocol.md): one writer per service, the flight
+//! controller's run id, dead nodes cleaned at start and nothing left after a clean exit.
+
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use iceoryx2::prelude::PortFactory;
+use searchplan_link::services::open_services;
+use searchplan_tests::{
+    assert_passed, bin, searching, shared_memory_of, stop, wait_for_status, Isolation, ROOT,
+};
+
+const SIDE: &str = "missions/paper-face-side.toml";
+
+#[test]
+fn a_second_flight_controller_or_onboard_on_the_same_prefix_and_root_is_refused_naming_them() {
+    let iso = Isolation::new("twice");
+    // The first vehicle flies in real time (about 35 s), long enough for both refusals.
+    let mut first = iso
+        .fly_command(SIDE, &["--no-rehearsal", "--speed", "1"])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let node = iso.link().node("monitor").unwrap();
+    let services = open_services(&node).unwrap();
+    let statuses = services.status.data.subscriber_builder().create().unwrap();
+    wait_for_status(&statuses, searching, "searching");
+    let domain = format!(
+        "under prefix {:?} and root {:?}",
+        iso.prefix,
+        iso.root.display().to_string()
+    );
+
+    let second = iso.fly_command(SIDE, &["--no-rehearsal"]).output().unwrap();
+    let text = String::from_utf8_lossy(&second.stderr);
+    assert_eq!(second.status.code(), Some(3), "{text}");
+    let refusal =
+        format!("searchplan/vehicle/state already has its one flight controller {domain}");
+    assert!(text.contains(&refusal), "no '{refusal}' in:\n{text}");
+
+    let onboard = Command::new(bin("onboard"))
+        .args(["--prefix", &iso.prefix])
+        .arg("--root")
+        .arg(&iso.root)
+        .current_dir(ROOT)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&onboard.stderr);
+    assert!(!onboard.status.success(), "{text}");
+    let refusal = format!("searchplan/onboard/setpoint already has its one onboard {domain}");
+    assert!(text.contains(&refusal), "no '{refusal}' in:\n{text}");
+
+    // The first vehicle heard neither: it still searches after both were refused.
+    while statuses.receive().unwrap().is_some() {}
+    let after = wait_for_status(&statuses, |_| true, "after the refusals");
+    assert!(searching(&after), "{after:?}");
+    drop((statuses, services, node));
+    stop(&mut first, libc::SIGINT);
+}
+
+#[test]
+fn a_flight_controller_flies_only_the_setpoints_of_its_own_run_and_counts_the_others() {
+    let iso = Isolation::new("runs");
+    let mut onboard = iso.onboard(&[]);
+    let (run, report) = iso.fly(SIDE, &["--connect", "--no-rehearsal"]);
+    assert_passed(&run, &report);
+    assert_eq!(
+        report["link"]["setpoints_other_run"], 0,
+        "{}",
+        report["link"]
+    );
+
+    // Silent for over its state timeout, the same onboard streams holds answering the first
+    // run's states; the second run's flight controller must not fly them.
+    std::thread::sleep(Duration::from_secs(1));
+    let (run, report) = iso.fly(SIDE, &["--connect", "--no-rehearsal"]);
+    stop(&mut onboard, libc::SIGTERM);
+    let link = &report["link"];
+    assert!(run.status.code().is_some_and(|c| c <= 1), "{link}");
+    assert!(
+        link["setpoints_other_run"].as_u64().unwrap() > 0,
+        "no setpoint of the first run reached the second: {link}"
+    );
+    // Its own run was answered: onboard echoed the new run id.
+    assert!(link["setpoints_received"].as_u64().unwrap() > 100, "{link}");
+    assert_eq!(link["lock_step_timeouts"], 0, "{link}");
+}
+
+#[test]
+fn a_killed_onboard_is_cleaned_up_at_the_next_start_and_a_clean_flight_leaves_nothing() {
+    let iso = Isolation::new("leftovers");
+    assert_eq!(shared_memory_of(&iso.prefix), Vec::<String>::new());
+    let mut onboard = iso.onboard(&[]);
+    {
+        // Up once its last port, the upload listener, is (a node killed while it makes its
+        // ports is not removed whole: docs/protocol.md); the monitor is gone before the
+        // kill, so that its own exit cleans nothing of onboard's.
+        let node = iso.link().node("monitor").unwrap();
+        let services = open_services(&node).unwrap();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while services.upload.event.dynamic_config().number_of_listeners() == 0 {
+            assert!(Instant::now() < deadline, "onboard did not come up");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    stop(&mut onboard, libc::SIGKILL);
+    // The killed onboard's segments stay (and prove the listing sees iceoryx2's files).
+    let stale = shared_memory_of(&iso.prefix);
+    assert!(stale.len() > 1, "{stale:?}");
+
+    let (run, report) = iso.fly(SIDE, &["--no-rehearsal"]);
+    assert_passed(&run, &report);
+    let log = String::from_utf8_lossy(&run.stderr);
+    let cleaned = "host-sim: removed the stale resources of 1 dead node(s)";
+    assert!(log.contains(cleaned), "no '{cleaned}' in:\n{log}");
+
+    assert_eq!(shared_memory_of(&iso.prefix), Vec::<String>::new());
+    let mut left: Vec<_> = std::fs::read_dir(&iso.root)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(left, ["out"], "only the report's folder stays in the root");
+}
