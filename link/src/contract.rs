@@ -222,7 +222,8 @@ wire_enum! {
         None = 0,
         /// No state within the deadline: the flight controller is silent.
         StaleState = 1,
-        /// The state has NaN or infinite values.
+        /// The state has NaN or infinite values, or values no vehicle has (onboard's
+        /// `safety` module: a clock, speed or force beyond its bounds).
         InvalidState = 2,
         /// The state is outside the mission's world.
         OutOfWorld = 3,

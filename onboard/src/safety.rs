@@ -5,10 +5,22 @@ use planner_core::dynamics::State;
 use planner_core::geometry::Cuboid;
 use searchplan_link::contract::{check_version, HoldReason, VehicleState};
 
+/// The largest flight controller clock trusted, seconds (31 years): a later time is no
+/// clock's, and the plans built at it lose every digit of their steps.
+pub const MAX_TIME_S: f64 = 1e9;
+/// The largest speed trusted in any component, m/s: far beyond any multicopter, far below
+/// the magnitudes whose products overflow in the windows' dynamics.
+pub const MAX_SPEED_MPS: f64 = 1e3;
+/// The largest applied force trusted in any component, newtons.
+pub const MAX_FORCE_N: f64 = 1e5;
+
 /// The planner's state of a received message, or why onboard must hold instead: another
 /// contract version ([`HoldReason::VersionMismatch`], checked before anything else is read),
-/// a NaN or infinite field ([`HoldReason::InvalidState`]), or a position outside the
-/// mission's world box ([`HoldReason::OutOfWorld`]).
+/// a NaN or infinite field or one no vehicle has (a clock beyond [`MAX_TIME_S`], a speed
+/// beyond [`MAX_SPEED_MPS`], a force beyond [`MAX_FORCE_N`]: [`HoldReason::InvalidState`];
+/// the fuzzing of `tests/fuzz_states.rs` found that a finite but huge velocity or clock gave
+/// setpoints of NaN), or a position outside the mission's world box
+/// ([`HoldReason::OutOfWorld`]).
 pub fn check_state(message: &VehicleState, world: &Cuboid) -> Result<State, HoldReason> {
     check_version(message.version).map_err(|_| HoldReason::VersionMismatch)?;
     let finite = [message.time_s, message.heading_rad]
@@ -17,7 +29,16 @@ pub fn check_state(message: &VehicleState, world: &Cuboid) -> Result<State, Hold
         .chain(&message.velocity_mps)
         .chain(&message.applied_force_n)
         .all(|v| v.is_finite());
-    if !finite {
+    let plausible = message.time_s.abs() <= MAX_TIME_S
+        && message
+            .velocity_mps
+            .iter()
+            .all(|v| v.abs() <= MAX_SPEED_MPS)
+        && message
+            .applied_force_n
+            .iter()
+            .all(|f| f.abs() <= MAX_FORCE_N);
+    if !(finite && plausible) {
         return Err(HoldReason::InvalidState);
     }
     let state = State {
@@ -57,7 +78,7 @@ mod tests {
     fn each_fault_has_its_reason() {
         let world = Cuboid::new(Vector3::zeros(), Vector3::new(100.0, 100.0, 50.0)).unwrap();
         assert!(check_state(&message(), &world).is_ok());
-        let faults: [Fault; 6] = [
+        let faults: [Fault; 9] = [
             (|m| m.version += 1, HoldReason::VersionMismatch),
             (|m| m.position_m[1] = f64::NAN, HoldReason::InvalidState),
             (
@@ -70,6 +91,9 @@ mod tests {
                 HoldReason::InvalidState,
             ),
             (|m| m.position_m[2] = 50.5, HoldReason::OutOfWorld),
+            (|m| m.time_s = 2e9, HoldReason::InvalidState),
+            (|m| m.velocity_mps[1] = -1e4, HoldReason::InvalidState),
+            (|m| m.applied_force_n[2] = 1e6, HoldReason::InvalidState),
         ];
         for (fault, reason) in faults {
             let mut m = message();

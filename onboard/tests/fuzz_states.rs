@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use nalgebra::Vector3;
 use onboard::config::Settings;
 use onboard::pilot::Pilot;
-use onboard::safety::check_state;
+use onboard::safety::{check_state, MAX_FORCE_N, MAX_SPEED_MPS, MAX_TIME_S};
 use planner_core::geometry::Cuboid;
 use planner_core::mission::Mission;
 use proptest::prelude::*;
@@ -171,27 +171,31 @@ fn settings() -> Settings {
 
 proptest! {
     /// The state check trusts a state only when its version is this one's, every number is
-    /// finite and the position is in the world, and tells which of these failed first.
+    /// finite and within what a vehicle has, and the position is in the world, and tells
+    /// which of these failed first.
     #[test]
     fn the_state_check_trusts_only_finite_states_of_this_version_in_the_world(
         message in any_state()
     ) {
         let world = Cuboid::new(Vector3::zeros(), Vector3::new(400.0, 400.0, 100.0)).unwrap();
-        let finite = [message.time_s, message.heading_rad]
+        let trusted = [message.time_s, message.heading_rad]
             .into_iter()
             .chain(message.position_m)
             .chain(message.velocity_mps)
             .chain(message.applied_force_n)
-            .all(f64::is_finite);
+            .all(f64::is_finite)
+            && message.time_s.abs() <= MAX_TIME_S
+            && message.velocity_mps.iter().all(|v| v.abs() <= MAX_SPEED_MPS)
+            && message.applied_force_n.iter().all(|f| f.abs() <= MAX_FORCE_N);
         match check_state(&message, &world) {
             Ok(state) => {
                 prop_assert_eq!(message.version, CONTRACT_VERSION);
-                prop_assert!(finite);
+                prop_assert!(trusted);
                 prop_assert!(world.contains_closed(&state.position_m));
             }
             Err(HoldReason::VersionMismatch) => prop_assert_ne!(message.version, CONTRACT_VERSION),
-            Err(HoldReason::InvalidState) => prop_assert!(!finite),
-            Err(HoldReason::OutOfWorld) => prop_assert!(finite),
+            Err(HoldReason::InvalidState) => prop_assert!(!trusted),
+            Err(HoldReason::OutOfWorld) => prop_assert!(trusted),
             Err(other) => prop_assert!(false, "unexpected reason {other:?}"),
         }
     }
