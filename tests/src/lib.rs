@@ -125,7 +125,10 @@ impl Isolation {
 }
 
 impl Drop for Isolation {
+    /// What iceoryx2 keeps in the shared-memory folder goes once the test's own nodes (a
+    /// ground station, a monitor) are gone, as after a flight; then the root.
     fn drop(&mut self) {
+        self.link().remove_leftovers().ok();
         std::fs::remove_dir_all(&self.root).ok();
     }
 }

@@ -33,7 +33,8 @@ pub fn mission(name: &str) -> Mission {
     .expect("a mission of the repository")
 }
 
-/// An iceoryx2 prefix and root of this test alone; the root is removed on drop.
+/// An iceoryx2 prefix and root of this test alone; on drop, what iceoryx2 keeps in the
+/// shared-memory folder goes (once the test's nodes are gone) and the root is removed.
 pub struct Isolated {
     pub link: LinkConfig,
     root: PathBuf,
@@ -56,6 +57,7 @@ impl Isolated {
 
 impl Drop for Isolated {
     fn drop(&mut self) {
+        self.link.remove_leftovers().ok();
         std::fs::remove_dir_all(&self.root).ok();
     }
 }
