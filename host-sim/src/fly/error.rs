@@ -59,8 +59,7 @@ pub enum FlyError {
         #[source]
         source: io::Error,
     },
-    /// The dead nodes of the domain could not be removed, or what iceoryx2 leaves after a
-    /// clean exit.
+    /// The dead nodes of the domain could not be removed.
     #[error(transparent)]
     Cleanup(#[from] CleanupError),
     /// The FC's node could not be created.

@@ -111,17 +111,18 @@ pub fn fly(mission: &Mission, opts: &FlyOptions) -> Result<FlownFlight, FlyError
     }
     // The FC's node is gone with `fly_in`'s ports, the child onboard has exited: what
     // iceoryx2 keeps after them goes too, unless a connected onboard still runs there.
-    let cleaned = LinkConfig {
+    // A leftover is logged: it does not take the flight's verdict away.
+    let link = LinkConfig {
         prefix,
         root: Some(root.clone()),
+    };
+    if let Err(e) = link.remove_leftovers() {
+        eprintln!("host-sim: {e}");
     }
-    .remove_leftovers();
     if own_root {
         std::fs::remove_dir_all(&root).ok();
     }
-    let flown = result?;
-    cleaned?;
-    Ok(flown)
+    result
 }
 
 /// Flies `mission` with the link under `prefix` and `root`: opens the ports, starts (or
