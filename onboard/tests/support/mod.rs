@@ -20,7 +20,8 @@ use onboard::runner::{Runner, Stop};
 use planner_core::dynamics::{Dynamics, State};
 use planner_core::mission::Mission;
 use searchplan_link::contract::{
-    PlannerStatus, Setpoint, StateFlags, UploadFrame, UploadReply, VehicleState, CONTRACT_VERSION,
+    new_run_id, PlannerStatus, Setpoint, StateFlags, UploadFrame, UploadReply, VehicleState,
+    CONTRACT_VERSION,
 };
 use searchplan_link::services::{open_services, upload_publisher, LinkConfig, Services};
 
@@ -33,7 +34,8 @@ pub fn mission(name: &str) -> Mission {
     .expect("a mission of the repository")
 }
 
-/// An iceoryx2 prefix and root of this test alone; the root is removed on drop.
+/// An iceoryx2 prefix and root of this test alone; on drop, what iceoryx2 keeps in the
+/// shared-memory folder goes (once the test's nodes are gone) and the root is removed.
 pub struct Isolated {
     pub link: LinkConfig,
     root: PathBuf,
@@ -56,6 +58,7 @@ impl Isolated {
 
 impl Drop for Isolated {
     fn drop(&mut self) {
+        self.link.remove_leftovers().ok();
         std::fs::remove_dir_all(&self.root).ok();
     }
 }
@@ -134,6 +137,8 @@ pub struct FakeFc {
     /// The force reported applied ([`VehicleState::applied_force_n`]): the hover force of the
     /// paper's vehicle, then the force that gave the last move ([`FakeFc::move_to`]).
     pub applied_force_n: [f64; 3],
+    /// This fake's run ([`VehicleState::run_id`]), which onboard must echo.
+    pub run_id: u64,
     /// Every status received so far.
     pub status_log: Vec<PlannerStatus>,
 }
@@ -167,6 +172,7 @@ impl FakeFc {
             flags: StateFlags::LOCK_STEP,
             shots_taken: 0,
             applied_force_n: Dynamics::paper_evaluation().hover_input_n().into(),
+            run_id: new_run_id(),
             status_log: Vec::new(),
         }
     }
@@ -184,6 +190,7 @@ impl FakeFc {
             flags: StateFlags(self.flags),
             shots_taken: self.shots_taken,
             applied_force_n: self.applied_force_n,
+            run_id: self.run_id,
         }
     }
 
@@ -228,12 +235,16 @@ impl FakeFc {
         out
     }
 
-    /// Sends `message` and waits for the setpoint answering it (lock-step).
+    /// Sends `message` and waits for the setpoint answering it (lock-step), which echoes
+    /// the message's run id.
     pub fn exchange(&mut self, message: VehicleState) -> Setpoint {
-        let sequence = message.sequence;
+        let (sequence, run_id) = (message.sequence, message.run_id);
         self.publish(message);
-        self.setpoint_where(Duration::from_secs(30), |s| s.state_sequence == sequence)
-            .unwrap_or_else(|| panic!("no setpoint answered state {sequence}"))
+        let answer = self
+            .setpoint_where(Duration::from_secs(30), |s| s.state_sequence == sequence)
+            .unwrap_or_else(|| panic!("no setpoint answered state {sequence}"));
+        assert_eq!(answer.run_id, run_id, "the answer to state {sequence}");
+        answer
     }
 
     /// One lock-step exchange from the current state, then the vehicle moves for one state
