@@ -14,8 +14,7 @@
 //! - **Predict** over the time `h` since the last state under the applied force `F` of that
 //!   state ([`VehicleState::applied_force_n`](searchplan_link::contract::VehicleState)):
 //!   `v' = e v + g (a + delta)`, `a = (F - u_g) / m`, `delta' = delta`, with the decay `e`
-//!   and gain `g` of the mission's model over `h` ([`Dynamics::advance`]; for the exact
-//!   sampling `e = e^{-c h}`, `g = (1 - e) dT / eta`). Process noise: white acceleration of
+//!   and gain `g` of the mission's model over `h` ([`Dynamics::velocity_response`]). Process noise: white acceleration of
 //!   [`FAST_SD_MPS2`] on `v` (what changes faster than the estimate should follow: turbulence,
 //!   the flight controller's own tick) and a random walk of [`DRIFT_SD`] on `delta`.
 //! - **Update** with the measured velocity, of the sensor's deviation or at least
@@ -119,19 +118,7 @@ impl DisturbanceObserver {
             }
         };
         self.last_s = Some(time_s);
-        // The model's own response over `h` (its discretisation's): a unit velocity's decay
-        // `e` and a unit acceleration's gain `g`, alike on every axis.
-        let (ug, m) = (dynamics.gravity_force_n(), dynamics.mass_kg);
-        let unit = State {
-            position_m: Vector3::zeros(),
-            velocity_mps: Vector3::repeat(1.0),
-        };
-        let e = dynamics.advance(&unit, &ug, h).velocity_mps.x;
-        let rest = State::at_rest(Vector3::zeros());
-        let g = dynamics
-            .advance(&rest, &(ug + Vector3::repeat(m)), h)
-            .velocity_mps
-            .x;
+        let (e, g) = dynamics.velocity_response(h);
         let estimate = State {
             position_m: Vector3::zeros(),
             velocity_mps: Vector3::from_fn(|i, _| self.axes[i].x[0]),

@@ -331,6 +331,21 @@ impl Dynamics {
         max_steps
     }
 
+    /// The velocity's response over `s` seconds in the model's own discretisation, alike on
+    /// every axis: `(e, g)` with `v(s) = e v + g a` under a held net acceleration `a`
+    /// (`(u - u_g) / m`); for the exact sampling `e = e^{-c s}`, `g = (1 - e) dT / eta`.
+    pub fn velocity_response(&self, s: f64) -> (f64, f64) {
+        let ug = self.gravity_force_n();
+        let unit = State {
+            position_m: Vector3::zeros(),
+            velocity_mps: Vector3::repeat(1.0),
+        };
+        let decay = self.advance(&unit, &ug, s).velocity_mps.x;
+        let rest = State::at_rest(Vector3::zeros());
+        let push = ug + Vector3::repeat(self.mass_kg);
+        (decay, self.advance(&rest, &push, s).velocity_mps.x)
+    }
+
     /// The model the windows plan on in `disturbance` (docs/design.md §10): the input
     /// bounds in calm-air force, `[u_min + max(d, 0) + r, u_max + min(d, 0) - r]`, the rest
     /// unchanged. A push takes the input it pushes against and gives none where it pushes

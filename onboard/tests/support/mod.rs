@@ -14,7 +14,6 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use nalgebra::Vector3;
 use onboard::config::Settings;
 use onboard::runner::{Runner, Stop};
 use planner_core::dynamics::{Dynamics, State};
@@ -271,15 +270,11 @@ impl FakeFc {
     /// Puts the vehicle at `next`, `h_s` after its state now, and reports the force that gives
     /// that move on `dynamics` (a perfect controller's, which also makes up any step onto a
     /// setpoint's state), so that onboard's estimate of the push stays at zero:
-    /// `v' = free(v) + gain (F - u_g) / m`.
+    /// `v' = e v + g (F - u_g) / m` ([`Dynamics::velocity_response`]).
     pub fn move_to(&mut self, next: State, h_s: f64, dynamics: &Dynamics) {
         let (ug, m) = (dynamics.gravity_force_n(), dynamics.mass_kg);
-        let free = dynamics.advance(&self.state, &ug, h_s).velocity_mps;
-        let rest = State::at_rest(Vector3::zeros());
-        let gain = dynamics
-            .advance(&rest, &(ug + Vector3::repeat(m)), h_s)
-            .velocity_mps
-            .x;
+        let (decay, gain) = dynamics.velocity_response(h_s);
+        let free = self.state.velocity_mps * decay;
         self.applied_force_n = (ug + (next.velocity_mps - free) * (m / gain)).into();
         self.state = next;
     }
