@@ -39,7 +39,7 @@ use nalgebra::Vector3;
 use crate::bnb::Clock;
 use crate::dynamics::State;
 use crate::formulation::path_and_input_penalties;
-use crate::horizon::{Horizon, HorizonError, HorizonSettings, PlanError};
+use crate::horizon::{Horizon, HorizonError, HorizonSettings, PlanError, StepReport};
 use crate::mission::{FlightPlanSpec, Mission, FLIGHT_PLAN_VERSION};
 use crate::route::{plan_route_priced, Route, Searched};
 use crate::travel::Pricing;
@@ -139,6 +139,17 @@ pub fn rehearse(
     candidate: &Candidate,
     max_steps: usize,
 ) -> Result<Rehearsal, HorizonError> {
+    rehearse_observed(mission, candidate, max_steps, |_| ())
+}
+
+/// [`rehearse`], handing each period's report to `each` as soon as its window is planned
+/// (the bench `mission_windows` times every window of a mission this way).
+pub fn rehearse_observed(
+    mission: &Mission,
+    candidate: &Candidate,
+    max_steps: usize,
+    mut each: impl FnMut(&StepReport),
+) -> Result<Rehearsal, HorizonError> {
     let mut horizon = Horizon::new(mission, candidate.route.clone(), candidate.settings)?;
     let d = &mission.dynamics;
     let mut state = mission.start;
@@ -149,7 +160,8 @@ pub fn rehearse(
     // The budget never runs out on the frozen clock; any positive one does.
     let budget = Duration::from_secs(1);
     for k in 0..=max_steps {
-        let (u, _) = horizon.step(&state, &FrozenClock, budget);
+        let (u, report) = horizon.step(&state, &FrozenClock, budget);
+        each(&report);
         if !horizon.holds_goal(&state) {
             outside_until = k + 1;
         } else if state.velocity_mps.norm() < AT_REST_MPS {

@@ -305,6 +305,55 @@ fn node_presolve_and_rounding_keep_the_optimum() {
     }
 }
 
+/// A horizon solves each period in the window whose slots it fills (docs/design.md §4, Sized
+/// windows): the empty slots of a larger window change nothing but its size.
+#[test]
+fn a_window_with_empty_slots_has_the_optimum_of_one_that_fits() {
+    let d = Dynamics::paper_evaluation();
+    let config = |obstacles, targets| WindowConfig {
+        steps: 7,
+        obstacles,
+        targets,
+    };
+    let mut spare = Window::new(config(4, 3), &d, &envelope(), UNIT).unwrap();
+    for (i, (state, obstacles, targets)) in varied_windows().into_iter().enumerate() {
+        for used in 0..=obstacles.len() {
+            let aim = targets.last().unwrap().region.center();
+            let inputs = WindowInputs {
+                state,
+                last_input_n: d.hover_input_n(),
+                targets: &targets,
+                obstacles: &obstacles[..used],
+                aim,
+                to_go: cube(aim, 2.0),
+            };
+            let mut fits = Window::new(config(used, targets.len()), &d, &envelope(), UNIT).unwrap();
+            fits.update(&inputs).unwrap();
+            spare.update(&inputs).unwrap();
+            let (small, big) = (
+                solve(&mut fits, &inputs, None),
+                solve(&mut spare, &inputs, None),
+            );
+            assert_eq!(small.0, big.0, "window {i} with {used} obstacles");
+            assert!(
+                fits.miqp().num_vars() < spare.miqp().num_vars(),
+                "window {i}: the fitting window is smaller"
+            );
+            if small.0 == Status::Optimal {
+                let (a, b) = (small.1, big.1);
+                assert!(
+                    (a - b).abs() <= 1e-6 * a.abs().max(1.0),
+                    "window {i} with {used} obstacles: {a} fitting vs {b} with empty slots"
+                );
+                assert_eq!(
+                    small.2.visits[..targets.len()],
+                    big.2.visits[..targets.len()]
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn a_plain_solve_after_a_structured_one_sees_the_problem_again() {
     // Structured nodes load their own presolved data into clarabel; a plain solve with the

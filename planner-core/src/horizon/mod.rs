@@ -26,7 +26,7 @@ use core::time::Duration;
 
 use nalgebra::Vector3;
 
-use crate::bnb::{BnbError, BranchAndBound, Clock, Limits, Status};
+use crate::bnb::{BnbError, Clock, Limits, Status};
 use crate::dynamics::{Disturbance, Dynamics, State};
 use crate::geometry::{Cuboid, FaceDir, Point};
 use crate::mission::Mission;
@@ -34,13 +34,16 @@ use crate::progress::{Escalation, ProgressMonitor};
 use crate::route::{CubeId, Route, RouteError, RouteTarget};
 use crate::travel::{Airspace, TravelModel};
 use crate::window::{
-    Target, TargetMode, Window, WindowBuildError, WindowInputs, WindowPlan, WindowUpdateError,
+    Target, TargetMode, WindowBuildError, WindowInputs, WindowPlan, WindowUpdateError,
     WindowWeights,
 };
 
 mod settings;
+mod windows;
 
 pub use settings::{plan_flight, HorizonSettings};
+
+use windows::Windows;
 
 /// Where the input of a period came from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -136,8 +139,8 @@ pub struct Horizon {
     envelope: Cuboid,
     model: TravelModel,
     solids: Vec<Cuboid>,
-    window: Window,
-    bnb: BranchAndBound,
+    /// The windows and their searches, one per number of slots filled.
+    windows: Windows,
     visited: Vec<bool>,
     /// The plan being flown (after a step: the one whose first input was returned).
     plan: WindowPlan,
@@ -171,14 +174,7 @@ impl Horizon {
             input_fluctuation: mission.weights.input_fluctuation,
             time_to_go: settings.visit_step_cost / mission.dynamics.dt_s,
         };
-        let mut window = Window::new(
-            settings.window_capacity(),
-            &mission.dynamics,
-            &mission.envelope,
-            weights,
-        )
-        .map_err(HorizonError::WindowBuild)?;
-        // Any data fits the structure: load a hold at the start to build the solver on.
+        // Any data fits the structure: load a hold at the start to build the solvers on.
         let hold = WindowInputs {
             state: State::at_rest(mission.start.position_m),
             last_input_n: mission.dynamics.hover_input_n(),
@@ -187,14 +183,15 @@ impl Horizon {
             aim: mission.start.position_m,
             to_go: mission.goal.region,
         };
-        window.update(&hold).map_err(HorizonError::Window)?;
-        window.set_envelope_margin(settings.envelope_margin_m);
-        let mut bnb =
-            BranchAndBound::new(window.miqp(), settings.bnb).map_err(HorizonError::Solver)?;
-        for (var, priority) in window.branch_priorities() {
-            bnb.set_branch_priority(var, priority)
-                .map_err(HorizonError::Solver)?;
-        }
+        let windows = Windows::new(
+            settings.window_capacity(),
+            &mission.dynamics,
+            &mission.envelope,
+            weights,
+            settings.bnb,
+            settings.envelope_margin_m,
+            &hold,
+        )?;
         let n_targets = route.targets.len();
         let solids = mission.inflated_solids();
         let model = TravelModel::new(&mission.dynamics);
@@ -212,11 +209,10 @@ impl Horizon {
             envelope: mission.envelope,
             model,
             solids,
-            incumbent: vec![0.0; window.miqp().num_vars()],
+            incumbent: vec![0.0; windows.max_vars()],
             plan: WindowPlan::with_capacity(settings.window_capacity()),
             has_plan: false,
-            window,
-            bnb,
+            windows,
             visited: (0..n_targets).map(|i| i < route.searched).collect(),
             targets: Vec::with_capacity(settings.window_capacity().targets),
             obstacles: Vec::with_capacity(settings.window.obstacles),
@@ -301,7 +297,8 @@ impl Horizon {
     /// ([`Dynamics::room_left`]; the reserve is the windows' caution, not the vehicle's limit).
     pub fn set_disturbance(&mut self, disturbance: &Disturbance) -> f64 {
         self.dynamics = self.calm.under(disturbance);
-        self.window.set_input_bounds(self.dynamics.input_n);
+        let input_n = self.dynamics.input_n;
+        self.windows.set_all(|w| w.set_input_bounds(input_n));
         // The time to go and the targets in reach at the speeds the push leaves (a climb
         // into a downdraft is slow, and not a stall).
         self.model = TravelModel::new(&self.dynamics);
@@ -379,7 +376,11 @@ impl Horizon {
             aim,
             to_go,
         };
-        let updated = self.window.update(&inputs);
+        let updated = self
+            .windows
+            .fit(obstacles.len(), targets.len())
+            .window
+            .update(&inputs);
         let mut report = StepReport {
             source: PlanSource::Braking,
             nodes: 0,
@@ -429,8 +430,8 @@ impl Horizon {
             s.visit_step_cost
         };
         self.look_ahead = s.window.targets + usize::from(level >= Escalation::LookAheadRaised);
-        self.window
-            .set_time_to_go_weight(self.time_price / self.dynamics.dt_s);
+        let weight = self.time_price / self.dynamics.dt_s;
+        self.windows.set_all(|w| w.set_time_to_go_weight(weight));
         level
     }
 
@@ -443,13 +444,16 @@ impl Horizon {
         deadline: Duration,
         report: &mut StepReport,
     ) -> bool {
-        if self.bnb.update_data(self.window.miqp()).is_err() {
+        let sized = self.windows.current();
+        let (window, bnb) = (&mut sized.window, &mut sized.bnb);
+        if bnb.update_data(window.miqp()).is_err() {
             return false;
         }
+        let incumbent = &mut self.incumbent[..window.miqp().num_vars()];
         let incumbent = if self.has_plan {
-            self.window
-                .point_of_plan(&mut self.plan, inputs, &mut self.incumbent)
-                .map(|()| self.incumbent.as_slice())
+            window
+                .point_of_plan(&mut self.plan, inputs, incumbent)
+                .map(|()| &*incumbent)
         } else {
             None
         };
@@ -458,12 +462,10 @@ impl Horizon {
             max_nodes: self.settings.max_nodes,
             rel_gap: self.settings.rel_gap,
             abs_gap: 1e-6,
-            objective_offset: self.window.objective_offset(),
+            objective_offset: window.objective_offset(),
         };
         // The window's own presolve runs at every node (`Structure`), with its rounding.
-        let out = self
-            .bnb
-            .solve_with(incumbent, clock, &limits, &mut self.window);
+        let out = bnb.solve_with(incumbent, clock, &limits, window);
         report.nodes = out.nodes;
         report.qp_solves = out.qp_solves;
         report.source = match out.status {
@@ -478,7 +480,7 @@ impl Horizon {
         let Some(x) = out.solution() else {
             return false;
         };
-        self.window.read_plan(x, &inputs.state, &mut self.plan);
+        window.read_plan(x, &inputs.state, &mut self.plan);
         self.has_plan = true;
         true
     }

@@ -64,12 +64,14 @@ impl Window {
         for t in 0..n {
             plan.inputs_n[t] = at(&self.layout.u[t]);
         }
-        for (visit, slot) in plan.visits.iter_mut().zip(&self.layout.targets) {
-            *visit = slot
-                .visits
-                .iter()
-                .position(|z| x[z.index()] > 0.5)
-                .map(|i| i + 1);
+        // A plan may have more slots than this window (a horizon's windows differ in their
+        // slots): those are empty.
+        let mut slots = self.layout.targets.iter();
+        for visit in &mut plan.visits {
+            *visit = slots.next().and_then(|slot| {
+                let step = slot.visits.iter().position(|z| x[z.index()] > 0.5);
+                step.map(|i| i + 1)
+            });
         }
     }
 
