@@ -12,7 +12,7 @@
 //! cargo bench -p planner-core --features solver --bench mission_windows -- quick         # paper-face-side only
 //! ```
 //!
-//! Times are wall-clock on one thread, on whatever else the machine runs: give the load
+//! Relative paths are taken from the workspace's root. Times are wall-clock on one thread, on whatever else the machine runs: give the load
 //! beside the figures. Nodes and QP solves do not depend on the load.
 
 use std::path::PathBuf;
@@ -83,7 +83,9 @@ fn main() {
         all.sort();
         all
     } else {
-        args.iter().map(PathBuf::from).collect()
+        // Cargo runs a bench in its package's folder; paths are given from the workspace's.
+        let workspace = root.join("..");
+        args.iter().map(|a| workspace.join(a)).collect()
     };
     println!("windows searched to their gap (no deadline), one thread; times in ms\n");
     println!(
