@@ -4,7 +4,8 @@
 //! fly` writes it to `rehearsed.toml`; the sustained order otherwise), each window searched
 //! to its gap or node limit with no deadline. Prints, per mission and over all windows, the
 //! wall time per window (median, p99, max), nodes and QP solves (p99, max), and how many
-//! windows took longer than 50 and 100 ms, the targets of docs/results.md.
+//! windows took longer than 50 and 100 ms (the targets of docs/results.md), how many were
+//! not solved to their gap, and the most solids a window held.
 //!
 //! ```text
 //! cargo bench -p planner-core --features solver --bench mission_windows                 # missions/paper-*.toml
@@ -31,6 +32,7 @@ struct Window {
     nodes: u64,
     qps: u64,
     solved: bool,
+    solids: usize,
 }
 
 /// The `q`-quantile (nearest rank) of `values`, sorted here.
@@ -46,8 +48,9 @@ fn row(name: &str, windows: &[Window]) {
     let mut qps: Vec<f64> = windows.iter().map(|w| w.qps as f64).collect();
     let over = |limit: f64| windows.iter().filter(|w| w.ms > limit).count();
     let unsolved = windows.iter().filter(|w| !w.solved).count();
+    let solids = windows.iter().map(|w| w.solids).max().unwrap_or(0);
     println!(
-        "{name:<24} {:>5} {:>7.1} {:>7.1} {:>7.1} {:>6} {:>6} {:>6} {:>6} {:>5} {:>5} {:>5}",
+        "{name:<24} {:>5} {:>7.1} {:>7.1} {:>7.1} {:>6} {:>6} {:>6} {:>6} {:>5} {:>5} {:>5} {:>6}",
         windows.len(),
         quantile(&mut ms, 0.5),
         quantile(&mut ms, 0.99),
@@ -59,6 +62,7 @@ fn row(name: &str, windows: &[Window]) {
         over(50.0),
         over(100.0),
         unsolved,
+        solids,
     );
 }
 
@@ -89,7 +93,7 @@ fn main() {
     };
     println!("windows searched to their gap (no deadline), one thread; times in ms\n");
     println!(
-        "{:<24} {:>5} {:>7} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>5} {:>5} {:>5}",
+        "{:<24} {:>5} {:>7} {:>7} {:>7} {:>6} {:>6} {:>6} {:>6} {:>5} {:>5} {:>5} {:>6}",
         "mission",
         "wins",
         "median",
@@ -101,9 +105,11 @@ fn main() {
         "qpmax",
         ">50",
         ">100",
-        "unslv"
+        "unslv",
+        "solids"
     );
     let mut all = Vec::new();
+    let mut failed = Vec::new();
     for path in &paths {
         let mission = Mission::load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         let (route, settings) =
@@ -127,16 +133,16 @@ fn main() {
                 nodes: r.nodes,
                 qps: r.qp_solves,
                 solved: r.source == PlanSource::Optimal,
+                solids: r.solids_in_window,
             });
             last = now;
         })
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        // A bench of a flight that failed measures the wrong windows.
-        assert!(
-            flown.goal_step.is_some(),
-            "{}: the nominal flight did not hold the goal: {flown:?}",
-            path.display()
-        );
+        // A flight that failed flew windows the mission does not need: the bench fails, after
+        // printing every row.
+        if flown.goal_step.is_none() {
+            failed.push(format!("{}: {flown:?}", path.display()));
+        }
         let name = path
             .parent()
             .filter(|_| path.ends_with("rehearsed.toml"))
@@ -151,4 +157,8 @@ fn main() {
     if paths.len() > 1 {
         row("all", &all);
     }
+    assert!(
+        failed.is_empty(),
+        "nominal flights that did not hold the goal: {failed:#?}"
+    );
 }

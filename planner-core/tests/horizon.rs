@@ -170,3 +170,40 @@ fn a_disturbance_moves_the_input_bounds_the_window_plans_within() {
     assert_eq!(report.source, PlanSource::Braking);
     assert!((u.x - 15.0).abs() < 1e-9, "braking with {} N", u.x);
 }
+
+/// Every solid a window can reach is in it, however many (docs/design.md §4, Sized windows):
+/// own-compound-obstacle has four within a window's reach at once, one more than the default
+/// slots, which a window used to leave out (and so not avoid).
+#[test]
+fn every_solid_a_window_can_reach_is_in_it() {
+    let m = mission("own-compound-obstacle");
+    let settings = HorizonSettings::default();
+    let mut h = Horizon::new(&m, plan_route(&m).unwrap(), settings).unwrap();
+    let solids = m.inflated_solids();
+    let d = &m.dynamics;
+    // The box the positions of a window can reach: v_max dT per step on each axis.
+    let reach = settings.window.steps as f64 * d.dt_s * d.velocity_mps.max.amax();
+    let clock = planner_core::rehearsal::FrozenClock;
+    let (mut state, mut most) = (m.start, 0);
+    for _ in 0..usize::from(m.horizon_steps) {
+        let (u, report) = h.step(&state, &clock, Duration::from_secs(1));
+        let near = solids
+            .iter()
+            .filter(|s| s.inflated(reach).contains_closed(&state.position_m))
+            .count();
+        assert_eq!(report.solids_left_out, 0, "{report:?}");
+        assert!(
+            report.solids_in_window >= near,
+            "{near} in reach: {report:?}"
+        );
+        most = most.max(report.solids_in_window);
+        state = d.step(&state, &u);
+        if h.is_searched() && h.holds_goal(&state) {
+            break;
+        }
+    }
+    assert!(
+        most > settings.window.obstacles,
+        "at most {most} solids at once"
+    );
+}

@@ -48,6 +48,7 @@ impl FlownFlight {
                 nodes: s.nodes,
                 window_error: None,
                 solids_left_out: None,
+                solids: None,
             });
         }
         let misses = self.statuses.iter().map(|s| s.deadline_misses).max();

@@ -78,6 +78,9 @@ pub enum WriteError {
     /// `trajectory.csv` could not be written.
     #[error(transparent)]
     Csv(#[from] csv::Error),
+    /// `mission.toml` could not be serialized.
+    #[error("mission.toml: {0}")]
+    Mission(#[from] toml::ser::Error),
 }
 
 impl Report {
@@ -122,7 +125,9 @@ impl Report {
         }
     }
 
-    /// Writes `report.json`, `trajectory.csv` and the plots of the flight into `out`.
+    /// Writes `report.json`, `trajectory.csv`, the plots of the flight and `mission.toml`, the
+    /// mission flown (for `fly`, with the flight plan its rehearsal chose: `host-sim fly
+    /// OUT/mission.toml --no-rehearsal` flies the same plan again), into `out`.
     pub fn write(
         &self,
         out: &Path,
@@ -136,6 +141,7 @@ impl Report {
             out.join("trajectory.csv"),
         )?))?;
         crate::plots::write_plots(out, mission, &route.zones, trajectory)?;
+        std::fs::write(out.join("mission.toml"), mission.to_toml_string()?)?;
         Ok(())
     }
 
@@ -189,6 +195,12 @@ impl Report {
             self.planning.fallbacks.shifted,
             self.planning.fallbacks.braking,
         );
+        if let Some(most) = self.planning.most_solids_in_window {
+            let left_out = self.planning.fallbacks.solids_left_out.unwrap_or(0);
+            text.push_str(&format!(
+                "  solids: at most {most} in a window; {left_out} windows left one in reach out\n"
+            ));
+        }
         if let Some(r) = &self.rehearsal {
             text.push_str(&format!(
                 "  rehearsal: flew the {} order with {} targets ahead at {} per step of time, \

@@ -15,6 +15,9 @@ pub struct Planning {
     pub nodes: Quantiles,
     /// Periods whose input did not come from a window solved to its gap.
     pub fallbacks: Fallbacks,
+    /// The most solids any window held (every one in its reach); unknown for `fly`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub most_solids_in_window: Option<usize>,
     /// Periods whose solve overran the budget by more than one QP solve, as onboard counts
     /// them (`fly` only).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -35,6 +38,8 @@ pub struct PeriodFigures {
     pub window_error: Option<bool>,
     /// Solids in reach left out of the window (unknown to onboard's status).
     pub solids_left_out: Option<usize>,
+    /// Solids in the window (unknown to onboard's status).
+    pub solids: Option<usize>,
 }
 
 impl From<&StepReport> for PeriodFigures {
@@ -45,6 +50,7 @@ impl From<&StepReport> for PeriodFigures {
             nodes: r.nodes,
             window_error: Some(r.window_error),
             solids_left_out: Some(r.solids_left_out),
+            solids: Some(r.solids_in_window),
         }
     }
 }
@@ -70,6 +76,10 @@ impl Planning {
                 window_errors: known(|r| r.window_error),
                 solids_left_out: known(|r| r.solids_left_out.map(|n| n > 0)),
             },
+            most_solids_in_window: periods
+                .iter()
+                .map(|r| r.solids)
+                .try_fold(0, |most, n| n.map(|n| most.max(n))),
             deadline_misses,
         }
     }

@@ -34,8 +34,8 @@ use crate::progress::{Escalation, ProgressMonitor};
 use crate::route::{CubeId, Route, RouteError, RouteTarget};
 use crate::travel::{Airspace, TravelModel};
 use crate::window::{
-    Target, TargetMode, WindowBuildError, WindowInputs, WindowPlan, WindowUpdateError,
-    WindowWeights,
+    Target, TargetMode, WindowBuildError, WindowConfig, WindowInputs, WindowPlan,
+    WindowUpdateError, WindowWeights,
 };
 
 mod settings;
@@ -43,7 +43,7 @@ mod windows;
 
 pub use settings::{plan_flight, HorizonSettings};
 
-use windows::Windows;
+use windows::{reach_m, Windows};
 
 /// Where the input of a period came from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -88,6 +88,8 @@ pub struct StepReport {
     /// Solids in reach that did not fit the window's obstacle slots (the farthest are
     /// left out; a mission should never see this above zero).
     pub solids_left_out: usize,
+    /// Solids in the window: every one in reach (docs/design.md §4, Sized windows).
+    pub solids_in_window: usize,
     /// The route's estimate of the time still needed from the planning state, seconds
     /// ([`Horizon::time_to_go_s`]).
     pub time_to_go_s: f64,
@@ -183,8 +185,16 @@ impl Horizon {
             aim: mission.start.position_m,
             to_go: mission.goal.region,
         };
+        let solids = mission.inflated_solids();
+        // Room for every solid a window can reach (docs/design.md §4, Sized windows).
+        let in_reach =
+            windows::most_in_reach(&solids, reach_m(&mission.dynamics, settings.window.steps));
+        let capacity = WindowConfig {
+            obstacles: settings.window.obstacles.max(in_reach),
+            ..settings.window_capacity()
+        };
         let windows = Windows::new(
-            settings.window_capacity(),
+            capacity,
             &mission.dynamics,
             &mission.envelope,
             weights,
@@ -193,7 +203,6 @@ impl Horizon {
             &hold,
         )?;
         let n_targets = route.targets.len();
-        let solids = mission.inflated_solids();
         let model = TravelModel::new(&mission.dynamics);
         let tail_s = route.tail_s(&mission.goal.region, &model, &solids, mission.envelope);
         Ok(Self {
@@ -215,7 +224,7 @@ impl Horizon {
             windows,
             visited: (0..n_targets).map(|i| i < route.searched).collect(),
             targets: Vec::with_capacity(settings.window_capacity().targets),
-            obstacles: Vec::with_capacity(settings.window.obstacles),
+            obstacles: Vec::with_capacity(capacity.obstacles),
             triggers: Vec::with_capacity(n_targets),
             last_input_n: mission.dynamics.hover_input_n(),
             route,
@@ -346,6 +355,7 @@ impl Horizon {
                 free_binaries: 0,
                 window_error: false,
                 solids_left_out: 0,
+                solids_in_window: 0,
                 time_to_go_s,
                 escalation,
             };
@@ -389,6 +399,7 @@ impl Horizon {
             free_binaries: 0,
             window_error: updated.is_err(),
             solids_left_out,
+            solids_in_window: obstacles.len(),
             time_to_go_s,
             escalation,
         };
@@ -584,8 +595,7 @@ impl Horizon {
     /// returns how many in reach were left out.
     fn load_obstacles(&mut self, state: &State) -> usize {
         let d = &self.dynamics;
-        let reach_m =
-            self.settings.window.steps as f64 * d.dt_s * d.velocity_mps.max.amax() * 3f64.sqrt();
+        let reach_m = reach_m(d, self.settings.window.steps);
         let p = state.position_m;
         let solids = &self.solids;
         // Sorting indices in place allocates nothing (unlike a stable sort).
@@ -597,7 +607,7 @@ impl Horizon {
                 .iter()
                 .map(|&i| solids[i])
                 .take_while(|s| s.distance(&p) <= reach_m)
-                .take(self.settings.window.obstacles),
+                .take(self.windows.obstacle_slots()),
         );
         let in_reach = solids.iter().filter(|s| s.distance(&p) <= reach_m).count();
         in_reach - self.obstacles.len()

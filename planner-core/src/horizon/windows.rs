@@ -1,7 +1,8 @@
 //! The windows a [`Horizon`](super::Horizon) plans with: one [`Window`] and its
-//! [`BranchAndBound`] for every number of obstacle and target slots up to the settings'
-//! capacity, all built at the start, so that each period is solved in the window whose slots
-//! it fills (docs/design.md §4, Sized windows).
+//! [`BranchAndBound`] for each of a few numbers of obstacle slots, up to the most solids any
+//! window of the mission can reach, and for every number of target slots up to the settings'
+//! capacity, all built at the start, so that each period is solved in the smallest window
+//! that holds its solids and targets (docs/design.md §4, Sized windows).
 //!
 //! A slot left empty costs the search as much as a full one: its binaries are fixed and its
 //! rows slack, but they stay in clarabel's KKT system, which is factorised at every
@@ -22,13 +23,58 @@ pub(super) struct SizedWindow {
     pub bnb: BranchAndBound,
 }
 
-/// One [`SizedWindow`] per `(obstacle slots, target slots)` in `0..=capacity`.
+/// One [`SizedWindow`] per `(obstacle slots, target slots)`: obstacle slots in
+/// [`obstacle_sizes`], target slots in `0..=capacity.targets`.
 pub(super) struct Windows {
-    /// Indexed by `obstacles * (targets + 1) + targets` of the capacity.
+    /// Indexed by `size * (capacity.targets + 1) + targets`, `size` the position of the
+    /// obstacle slots in [`obstacle_sizes`].
     sized: Vec<SizedWindow>,
     capacity: WindowConfig,
     /// The window of the last [`fit`](Self::fit).
     current: usize,
+}
+
+/// The numbers of obstacle slots windows are built with, up to `most`: every one to 4 (a
+/// building and the obstacles beside it), then doubling (8, 16, 32), then `most`. A period
+/// with `k` solids in reach is solved in the first size at least `k`: at most twice the slots
+/// it needs, for a handful of windows instead of one per count.
+pub(super) fn obstacle_sizes(most: usize) -> impl Iterator<Item = usize> {
+    let small = 0..=most.min(4);
+    let doubling = (3..).map(|p| 1usize << p).take_while(move |&s| s < most);
+    let last = (most > 4).then_some(most);
+    small.chain(doubling).chain(last)
+}
+
+/// The distance within which a window may meet a solid, metres: its positions move at most
+/// `v_max dT` per step on each axis, so over `steps` no farther than this from the first.
+pub(super) fn reach_m(dynamics: &Dynamics, steps: usize) -> f64 {
+    steps as f64 * dynamics.dt_s * dynamics.velocity_mps.max.amax() * 3f64.sqrt()
+}
+
+/// The most of `solids` that lie within `reach_m` of one point anywhere: the obstacle slots a
+/// mission's windows need so that none ever leaves a solid in reach out (docs/design.md §4,
+/// Sized windows). Counted over the solids grown by `reach_m` on every side (a superset of
+/// the points within `reach_m`), whose deepest overlap lies at a point whose every coordinate
+/// is some grown solid's lower corner: at most 36^4 containment tests for the largest
+/// mission ([`crate::limits::MAX_SOLIDS`]).
+pub(super) fn most_in_reach(solids: &[Cuboid], reach_m: f64) -> usize {
+    let grown = |s: &Cuboid| s.inflated(reach_m);
+    let depth = |p: &crate::geometry::Point| {
+        solids
+            .iter()
+            .filter(|s| grown(s).contains_closed(p))
+            .count()
+    };
+    let mut most = 0;
+    for a in solids {
+        for b in solids {
+            for c in solids {
+                let p = crate::geometry::Point::new(grown(a).min.x, grown(b).min.y, grown(c).min.z);
+                most = most.max(depth(&p));
+            }
+        }
+    }
+    most
 }
 
 impl Windows {
@@ -43,8 +89,9 @@ impl Windows {
         envelope_margin_m: f64,
         hold: &WindowInputs<'_>,
     ) -> Result<Self, HorizonError> {
-        let mut sized = Vec::with_capacity((capacity.obstacles + 1) * (capacity.targets + 1));
-        for obstacles in 0..=capacity.obstacles {
+        let sizes = obstacle_sizes(capacity.obstacles).count();
+        let mut sized = Vec::with_capacity(sizes * (capacity.targets + 1));
+        for obstacles in obstacle_sizes(capacity.obstacles) {
             for targets in 0..=capacity.targets {
                 let config = WindowConfig {
                     obstacles,
@@ -92,14 +139,85 @@ impl Windows {
     /// The smallest window with room for `obstacles` and `targets` (at most the capacity's;
     /// more are the window's to refuse), made the current one.
     pub fn fit(&mut self, obstacles: usize, targets: usize) -> &mut SizedWindow {
-        let o = obstacles.min(self.capacity.obstacles);
+        let sizes = obstacle_sizes(self.capacity.obstacles);
+        let size = sizes
+            .take_while(|&s| s < obstacles)
+            .count()
+            .min(obstacle_sizes(self.capacity.obstacles).count() - 1);
         let t = targets.min(self.capacity.targets);
-        self.current = o * (self.capacity.targets + 1) + t;
+        self.current = size * (self.capacity.targets + 1) + t;
         &mut self.sized[self.current]
+    }
+
+    /// The obstacle slots of the largest window.
+    pub fn obstacle_slots(&self) -> usize {
+        self.capacity.obstacles
     }
 
     /// The window of the last [`fit`](Self::fit).
     pub fn current(&mut self) -> &mut SizedWindow {
         &mut self.sized[self.current]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Point;
+    use proptest::prelude::*;
+
+    /// Boxes with integer corners in `[0, 10]`, 1 to 4 m on a side.
+    fn boxes() -> impl Strategy<Value = Vec<Cuboid>> {
+        let one = (
+            (0..=6i32, 0..=6i32, 0..=6i32),
+            (1..=4i32, 1..=4i32, 1..=4i32),
+        )
+            .prop_map(|(lo, side)| {
+                let lo = Point::new(lo.0.into(), lo.1.into(), lo.2.into());
+                let side = Point::new(side.0.into(), side.1.into(), side.2.into());
+                Cuboid::new(lo, lo + side).expect("a box of positive sides")
+            });
+        proptest::collection::vec(one, 0..7)
+    }
+
+    proptest! {
+        /// Against a lattice: grown by a whole metre the boxes still have integer corners, so
+        /// their deepest overlap (a box with integer corners) holds a lattice point.
+        #[test]
+        fn the_most_in_reach_is_the_deepest_overlap_on_a_lattice(solids in boxes()) {
+            let reach = 1.0;
+            let mut deepest = 0;
+            for x in -1..=11 {
+                for y in -1..=11 {
+                    for z in -1..=11 {
+                        let p = Point::new(x.into(), y.into(), z.into());
+                        let n = solids.iter().filter(|s| s.inflated(reach).contains_closed(&p)).count();
+                        deepest = deepest.max(n);
+                    }
+                }
+            }
+            prop_assert_eq!(most_in_reach(&solids, reach), deepest);
+        }
+
+        /// Every point within the reach of a solid lies in it grown by the reach.
+        #[test]
+        fn a_solid_within_reach_of_a_point_is_counted(solids in boxes(), p in (-3.0..13.0f64, -3.0..13.0f64, -3.0..13.0f64)) {
+            let (p, reach) = (Point::new(p.0, p.1, p.2), 2.5);
+            let near = solids.iter().filter(|s| s.distance(&p) <= reach).count();
+            prop_assert!(near <= most_in_reach(&solids, reach));
+        }
+    }
+
+    #[test]
+    fn the_sizes_cover_every_count_at_most_twice_over() {
+        for most in 0..=40 {
+            let sizes: Vec<usize> = obstacle_sizes(most).collect();
+            assert_eq!(sizes.last(), Some(&most), "{sizes:?}");
+            assert!(sizes.windows(2).all(|w| w[0] < w[1]), "{sizes:?}");
+            for k in 1..=most {
+                let fit = sizes.iter().find(|&&s| s >= k).expect("a size");
+                assert!(*fit < 2 * k.max(2), "{k} in {fit} of {sizes:?}");
+            }
+        }
     }
 }
