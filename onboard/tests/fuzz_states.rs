@@ -3,13 +3,15 @@
 //! contract version, unknown flags), times that run backwards or jump, sequence numbers that
 //! jump. Two targets: the state check alone (`safety::check_state`), and whole streams of
 //! states through the pilot's public intake (`Pilot::on_state`, `on_tick`, `on_silence`,
-//! `take_status`), which plans its windows as in flight. Neither may panic or hang, and
+//! `take_status`), which plans its windows as in flight but with the smallest solve
+//! onboard's options allow ([`settings`]). Neither may panic or hang, and
 //! whatever onboard sends back must be a setpoint the flight controller can fly (finite,
 //! a known mode) and a status with known codes.
 //!
 //! Inputs per target: proptest's `PROPTEST_CASES` (256 by default, the short run of
 //! `.ci/run`); docs/results.md has the long run's command and figures.
 
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
@@ -24,7 +26,7 @@ use searchplan_link::contract::{
     VehicleState, CONTRACT_VERSION,
 };
 
-/// Longer than this for one state is a hang, seconds: a window's budget here is 50 ms and a
+/// Longer than this for one state is a hang, seconds: a window's budget here is 5 ms and a
 /// route is planned in milliseconds.
 const HANG_S: f64 = 2.0;
 
@@ -149,23 +151,35 @@ fn known_codes(s: &PlannerStatus) -> Result<(), TestCaseError> {
     Ok(())
 }
 
+/// The mission every stream flies, loaded once (loading it is not what is fuzzed here; the
+/// mission file has its own target in `planner-core/tests/fuzz_mission.rs`).
 fn mission() -> Mission {
-    Mission::load(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../missions/paper-face-side.toml"
-    ))
-    .expect("the mission loads")
+    static MISSION: OnceLock<Mission> = OnceLock::new();
+    MISSION
+        .get_or_init(|| {
+            Mission::load(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../missions/paper-face-side.toml"
+            ))
+            .expect("the mission loads")
+        })
+        .clone()
 }
 
-/// Onboard's settings with a small window budget, so that a stream of many periods runs fast
-/// (the budget is honoured: a window that runs out flies its fallback).
+/// Onboard's settings with the smallest window solve its options allow (`--window-steps 2`,
+/// `--max-nodes 1`, a 5 ms budget), so that a stream of many periods runs fast. What is
+/// fuzzed is the pilot's handling of states and what it sends, not the plans' quality: a
+/// window that stops at its node or time limit flies its incumbent or its fallback (shifted
+/// plan, braking), and those are sent as they would be in flight (docs/results.md, "Fuzzing
+/// on stable Rust").
 fn settings() -> Settings {
     let mut settings = Settings {
-        budget_share: 0.05,
+        budget_share: 0.005,
         state_timeout: Duration::from_millis(1),
         ..Settings::default()
     };
-    settings.horizon.max_nodes = 50;
+    settings.horizon.window.steps = 2;
+    settings.horizon.max_nodes = 1;
     settings
 }
 
