@@ -9,24 +9,29 @@
 //! acknowledged when the process died is not in the file, so at most the cube the vehicle
 //! was on is photographed again.
 //!
-//! Each record carries the picture's number, which the flight controller counts on from
-//! its own count of pictures taken. A flight controller that has taken fewer pictures than
-//! the journal records is on another flight (it was restarted, or it is another vehicle's
-//! run), and the journal is not resumed from: the flight controller's count is the source
-//! of truth.
+//! The journal belongs to one run of the flight controller ([`VehicleState::run_id`], new
+//! at each start of it): a flight controller on another run is a new vehicle start, and the
+//! journal is not resumed from (docs/design.md §10). Each record also carries the picture's
+//! number, which the flight controller counts on from its own count of pictures taken: a
+//! flight controller that has taken fewer pictures than the journal records is on another
+//! flight too, and its count is the source of truth.
+//!
+//! [`VehicleState::run_id`]: searchplan_link::contract::VehicleState::run_id
 //!
 //! The file is text, one record per line, for a responder to read:
 //!
 //! ```text
-//! searchplan progress 1
+//! searchplan progress 2
 //! mission 0a1b2c...            the mission as uploaded (postcard bytes, hex)
+//! run 5c0ffee5c0ffee00         the flight controller's run (hex)
 //! zones 0 2                    the zone of each object, in mission order
 //! cube 0 0 south 3 1 7         object, zone, face, cell column and row, picture number
 //! ```
 //!
 //! It belongs to one mission: a flight of another mission rewrites it (a new file beside it,
 //! then renamed over it, so that a crash leaves either the old record or the new one). A
-//! file that cannot be read, or is of another mission, resumes nothing; one that cannot be
+//! file that cannot be read (one of format 1, which had no run, included), or is of another
+//! mission or run, resumes nothing; one that cannot be
 //! written is logged once and the search goes on without a record.
 //!
 //! Appending a record does not allocate: the line is formatted straight into the file.
@@ -44,11 +49,13 @@ use planner_core::zones::{CellIndex, ZoneIndex};
 use crate::log::log;
 
 /// The first line of a journal of this format.
-const HEADER: &str = "searchplan progress 1";
+const HEADER: &str = "searchplan progress 2";
 
 /// What a journal records of its mission.
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Record {
+    /// The flight controller's run it was written under.
+    run_id: u64,
     /// The zone of each object.
     zones: Vec<ZoneIndex>,
     /// The cubes photographed and the numbers of their pictures.
@@ -83,18 +90,19 @@ impl Journal {
     }
 
     /// What the journal says was searched of `mission` (as received, before the flight
-    /// moves its start), with the flight controller at `taken` pictures: empty when the
-    /// file is missing, unreadable, of another mission, or records a picture the flight
+    /// moves its start), with the flight controller on run `run_id` at `taken` pictures:
+    /// empty when the file is missing, unreadable, of another mission, of another run of
+    /// the flight controller (a new vehicle start), or records a picture the flight
     /// controller has not taken (another flight's). Kept for [`Journal::begin`].
-    pub fn resume(&mut self, mission: &Mission, taken: u32) -> Searched {
-        self.resumed = self.read(mission, taken).unwrap_or_default();
+    pub fn resume(&mut self, mission: &Mission, run_id: u64, taken: u32) -> Searched {
+        self.resumed = self.read(mission, run_id, taken).unwrap_or_default();
         Searched {
             zones: self.resumed.zones.clone(),
             cubes: self.resumed.cubes.iter().map(|(c, _)| *c).collect(),
         }
     }
 
-    fn read(&self, mission: &Mission, taken: u32) -> Option<Record> {
+    fn read(&self, mission: &Mission, run_id: u64, taken: u32) -> Option<Record> {
         let path = self.path.as_ref()?;
         let text = std::fs::read_to_string(path).ok()?;
         let record = parse(&text, &encoded_hex(mission)?)
@@ -105,6 +113,17 @@ impl Journal {
                 );
             })
             .ok()?;
+        if record == Record::default() {
+            return None;
+        }
+        if record.run_id != run_id {
+            log!(
+                "progress journal {}: of flight controller run {:016x}, the flight controller is on run {run_id:016x}: a new vehicle start, resuming nothing",
+                path.display(),
+                record.run_id
+            );
+            return None;
+        }
         let last = record.cubes.iter().map(|(_, n)| *n).max().unwrap_or(0);
         if last > taken {
             log!(
@@ -116,10 +135,11 @@ impl Journal {
         Some(record)
     }
 
-    /// Starts the record of `mission`'s flight along `route`: the file is rewritten with the
-    /// mission, the route's zones and the pictures resumed from that it starts with
-    /// searched, and kept open for [`Journal::record`].
-    pub fn begin(&mut self, mission: &Mission, route: &Route) {
+    /// Starts the record of `mission`'s flight along `route` with the flight controller on
+    /// run `run_id`: the file is rewritten with the mission, the run, the route's zones and
+    /// the pictures resumed from that it starts with searched, and kept open for
+    /// [`Journal::record`].
+    pub fn begin(&mut self, mission: &Mission, route: &Route, run_id: u64) {
         self.file = None;
         let Some(path) = self.path.clone() else {
             return;
@@ -132,6 +152,7 @@ impl Journal {
             let mut w = BufWriter::new(File::create(&fresh)?);
             writeln!(w, "{HEADER}")?;
             writeln!(w, "mission {encoded}")?;
+            writeln!(w, "run {run_id:016x}")?;
             write!(w, "zones")?;
             for z in &route.zones {
                 write!(w, " {}", z.0)?;
@@ -212,7 +233,17 @@ fn parse(text: &str, encoded: &str) -> Result<Record, usize> {
         Some((_, l)) if l.starts_with("mission ") => return Ok(Record::default()),
         _ => return Err(2),
     }
-    let mut record = Record::default();
+    let run_id = match lines.next() {
+        Some((n, l)) => l
+            .strip_prefix("run ")
+            .and_then(|hex| u64::from_str_radix(hex, 16).ok())
+            .ok_or(n)?,
+        None => return Err(3),
+    };
+    let mut record = Record {
+        run_id,
+        ..Record::default()
+    };
     for (n, line) in lines {
         let mut words = line.split_ascii_whitespace();
         match words.next() {
@@ -269,9 +300,10 @@ mod tests {
     #[test]
     fn a_journal_of_this_mission_reads_back_its_zones_and_cubes_once_each() {
         let text = format!(
-            "{HEADER}\nmission abcd\nzones 1 0\ncube 0 1 south 3 0 1\ncube 1 1 top 2 0 2\ncube 0 1 south 3 0 3\n"
+            "{HEADER}\nmission abcd\nrun 00000000000000ff\nzones 1 0\ncube 0 1 south 3 0 1\ncube 1 1 top 2 0 2\ncube 0 1 south 3 0 3\n"
         );
         let r = parse(&text, "abcd").unwrap();
+        assert_eq!(r.run_id, 255);
         assert_eq!(r.zones, [ZoneIndex(1), ZoneIndex(0)]);
         assert_eq!(
             r.cubes,
@@ -284,18 +316,24 @@ mod tests {
 
     #[test]
     fn a_journal_of_another_mission_resumes_nothing_and_a_bad_line_is_named() {
-        let text = format!("{HEADER}\nmission ffff\nzones 0\ncube 0 0 west 0 0 1\n");
+        let text = format!("{HEADER}\nmission ffff\nrun 1\nzones 0\ncube 0 0 west 0 0 1\n");
         assert_eq!(parse(&text, "abcd"), Ok(Record::default()));
         assert_eq!(parse("some other file\n", "abcd"), Err(1));
-        let bad = format!("{HEADER}\nmission abcd\nzones 0\ncube 0 0 sideways 0 0 1\n");
-        assert_eq!(parse(&bad, "abcd"), Err(4));
-        let long = format!("{HEADER}\nmission abcd\ncube 0 0 west 0 0 7 7\n");
-        assert_eq!(parse(&long, "abcd"), Err(3));
+        // Format 1 had no run: which flight controller run it was of cannot be told.
+        let v1 = "searchplan progress 1\nmission abcd\nzones 0\ncube 0 0 west 0 0 1\n";
+        assert_eq!(parse(v1, "abcd"), Err(1));
+        let bad = format!("{HEADER}\nmission abcd\nrun 1\nzones 0\ncube 0 0 sideways 0 0 1\n");
+        assert_eq!(parse(&bad, "abcd"), Err(5));
+        let long = format!("{HEADER}\nmission abcd\nrun 1\ncube 0 0 west 0 0 7 7\n");
+        assert_eq!(parse(&long, "abcd"), Err(4));
+        let no_run = format!("{HEADER}\nmission abcd\nzones 0\n");
+        assert_eq!(parse(&no_run, "abcd"), Err(3));
     }
 
     #[test]
     fn a_last_line_cut_short_by_a_crash_is_left_out() {
-        let text = format!("{HEADER}\nmission abcd\nzones 0\ncube 0 0 west 1 0 1\n\ncube 0 0 so");
+        let text =
+            format!("{HEADER}\nmission abcd\nrun 1\nzones 0\ncube 0 0 west 1 0 1\n\ncube 0 0 so");
         assert_eq!(parse(&text, "abcd").unwrap().cubes.len(), 1);
     }
 
@@ -310,7 +348,10 @@ mod tests {
             };
             let mut line = Vec::new();
             write_cube(&mut line, &c, u32::MAX).unwrap();
-            let text = format!("{HEADER}\nmission 00\n{}", String::from_utf8(line).unwrap());
+            let text = format!(
+                "{HEADER}\nmission 00\nrun ffffffffffffffff\n{}",
+                String::from_utf8(line).unwrap()
+            );
             assert_eq!(parse(&text, "00").unwrap().cubes, [(c, u32::MAX)]);
         }
     }
@@ -325,15 +366,17 @@ mod tests {
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("progress");
         let mut first = Journal::new(Some(path.clone()));
-        assert_eq!(first.resume(&side, 0), Searched::default());
-        first.begin(&side, &route);
+        let run = 0x5c0f_fee5;
+        assert_eq!(first.resume(&side, run, 0), Searched::default());
+        first.begin(&side, &route, run);
         let (a, b) = (route.targets[0].cube(), route.targets[3].cube());
         first.record(&a, 4);
         first.record(&b, 5);
         drop(first);
-        // The same mission with the flight controller at 5 pictures: both resumed.
+        // The same mission with the flight controller of the same run at 5 pictures: both
+        // resumed.
         let mut again = Journal::new(Some(path.clone()));
-        let searched = again.resume(&side, 5);
+        let searched = again.resume(&side, run, 5);
         assert_eq!(searched.zones, route.zones);
         assert_eq!(searched.cubes, [a, b]);
         // Begun again on the resumed route, the record keeps both with their numbers.
@@ -344,25 +387,30 @@ mod tests {
         )
         .unwrap();
         assert_eq!(resumed.searched, 2);
-        again.begin(&side, &resumed);
+        again.begin(&side, &resumed, run);
         drop(again);
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.ends_with(" 4\n") || text.ends_with(" 5\n"), "{text}");
         assert_eq!(
             Journal::new(Some(path.clone()))
-                .resume(&side, 5)
+                .resume(&side, run, 5)
                 .cubes
                 .len(),
             2
         );
-        // A flight controller at 4 pictures is on another flight; another mission is not
+        // A flight controller at 4 pictures is on another flight; one on another run is a
+        // new vehicle start, however many pictures it has taken; another mission is not
         // this one's.
         assert_eq!(
-            Journal::new(Some(path.clone())).resume(&side, 4),
+            Journal::new(Some(path.clone())).resume(&side, run, 4),
             Searched::default()
         );
         assert_eq!(
-            Journal::new(Some(path.clone())).resume(&other, 9),
+            Journal::new(Some(path.clone())).resume(&side, run + 1, 9),
+            Searched::default()
+        );
+        assert_eq!(
+            Journal::new(Some(path.clone())).resume(&other, run, 9),
             Searched::default()
         );
         std::fs::remove_dir_all(&dir).unwrap();

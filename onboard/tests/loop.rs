@@ -297,6 +297,67 @@ fn a_target_reached_owes_a_picture_that_every_setpoint_carries_until_acknowledge
     onboard.stop(&mut fc);
 }
 
+/// One onboard across two runs of the flight controller: the second run is a new vehicle
+/// start, so its flight is a new one (no target counted as searched, the first run's
+/// picture not resumed from the journal) and the journal is rewritten for the new run
+/// (docs/design.md §10). A restart of onboard under the same run resumes instead
+/// (`tests/tests/faults.rs`).
+#[test]
+fn a_new_flight_controller_run_starts_a_new_flight_not_the_old_one_resumed() {
+    let iso = Isolated::new("newrun");
+    let m = mission("paper-face-front");
+    let d = m.dynamics;
+    let route = plan_route(&m).unwrap();
+    let region = route.targets[route.targets.len() / 2].region;
+    let journal = iso.link.root.clone().unwrap().join("progress");
+    let mut s = settings(&iso.link);
+    s.progress = Some(journal.clone());
+    let onboard = Onboard::start(s, Some(m.clone()), || {});
+    // The first run starts in a region of the route: its picture is taken.
+    let mut fc = FakeFc::new(&iso.link, State::at_rest(region.center()));
+    assert_eq!(fc.fly(&d).camera_shot, 1);
+    fc.shots_taken = 1;
+    for _ in 0..5 {
+        fc.fly(&d);
+    }
+    let first = fc
+        .status_where(Duration::from_secs(5), |s| {
+            s.targets_visited == 1 && s.pictures_owed == 0
+        })
+        .expect("the first run's picture taken");
+    let text = std::fs::read_to_string(&journal).unwrap();
+    assert!(
+        text.contains(&format!("\nrun {:016x}\n", fc.run_id)),
+        "{text}"
+    );
+    assert_eq!(text.matches("\ncube ").count(), 1, "{text}");
+    // The flight controller starts again: a new run, its clock, sequence and count of
+    // pictures from 0, the vehicle at the mission's start.
+    fc.run_id = searchplan_link::contract::new_run_id();
+    (fc.time_s, fc.sequence, fc.shots_taken) = (0.0, 0, 0);
+    fc.state = m.start;
+    fc.applied_force_n = d.hover_input_n().into();
+    for _ in 0..60 {
+        // Each answer echoes the new run ([`FakeFc::exchange`]).
+        assert_eq!(fc.fly(&d).mode(), Ok(SetpointMode::Track));
+    }
+    let second = fc
+        .status_where(Duration::from_secs(5), |s| s.periods > first.periods)
+        .expect("periods of the new run");
+    assert_eq!(
+        (second.targets_visited, second.targets_total),
+        (0, first.targets_total),
+        "a new flight, nothing of the first run's counted as searched"
+    );
+    let text = std::fs::read_to_string(&journal).unwrap();
+    assert!(
+        text.contains(&format!("\nrun {:016x}\n", fc.run_id)),
+        "{text}"
+    );
+    assert_eq!(text.matches("\ncube ").count(), 0, "{text}");
+    onboard.stop(&mut fc);
+}
+
 /// Settings whose windows take long to solve: long windows with several targets and
 /// obstacles, most of `dT` to solve them in.
 fn long_solves(iso: &Isolated) -> onboard::config::Settings {

@@ -30,6 +30,7 @@ use crate::shutter::{ShotNumber, Shutter};
 use crate::streaming::{Frozen, StreamState, StreamingClock};
 
 mod lines;
+mod run;
 
 use lines::{gap, mode_name, FlownWith, Pushed, Resumed, Streamed};
 
@@ -61,6 +62,11 @@ pub struct Pilot {
     /// A mission accepted but not flown yet: its route is planned from the first good state.
     pending: Option<Mission>,
     flight: Option<Flight>,
+    /// The flight's mission as received (the flight's own starts where it began), for a new
+    /// flight of it at a new vehicle start ([`Pilot::new_run`]).
+    received: Option<Mission>,
+    /// The flight controller's run: that of the newest state of this contract version.
+    run_id: Option<u64>,
     /// The pictures owed; kept across missions, since the flight controller's count is.
     shutter: Shutter,
     /// The record of the pictures taken, for a restarted onboard.
@@ -111,6 +117,8 @@ impl Pilot {
             ready_since: Duration::ZERO,
             pending: mission,
             flight: None,
+            received: None,
+            run_id: None,
             shutter: Shutter::new(),
             journal: Journal::new(settings.progress.clone()),
             first_shot: ShotNumber(1),
@@ -179,6 +187,12 @@ impl Pilot {
         let wall = self.clock.now();
         let known_version = check_version(message.version).is_ok();
         if known_version {
+            // Before anything of the state is taken: a new vehicle start ends the flight.
+            match self.run_id {
+                Some(run) if run != message.run_id => self.new_run(run, message.run_id),
+                _ => {}
+            }
+            self.run_id = Some(message.run_id);
             self.lock_step = message.flags.has(StateFlags::LOCK_STEP);
             self.fc_shots_taken = message.shots_taken;
             let (journal, first) = (&mut self.journal, self.first_shot);
@@ -443,20 +457,23 @@ impl Pilot {
     }
 
     /// Starts flying `mission` (as received) from `state`, after what the journal says was
-    /// searched of it, and begins the journal's record of this flight. The plan copied
+    /// searched of it on this run of the flight controller, and begins the journal's record
+    /// of this flight. The plan copied
     /// during solves gets the flight's capacity (allocated here, once per mission).
     /// With a noisy sensor the windows plan their visits deeper into each region, and from
     /// the plan's state within a wider bound, by the margin of the filter's steady
     /// deviation: a picture counts only that far inside ([`Flight::observe`]).
     fn start(&mut self, mission: &Mission, state: &State) -> Result<&Flight, StartError> {
-        let searched = self.journal.resume(mission, self.fc_shots_taken);
+        let run_id = self.run_id.unwrap_or(0);
+        let searched = self.journal.resume(mission, run_id, self.fc_shots_taken);
         let margin = self.estimator.steady_margin_m(&mission.dynamics);
         let mut settings = self.horizon_settings;
         settings.visit_margin_m += margin;
         let mut bound = self.tracking_bound;
         bound.position_m += margin;
         let flight = Flight::start(mission, state, settings, bound, &searched, margin)?;
-        self.journal.begin(mission, flight.route());
+        self.journal.begin(mission, flight.route(), run_id);
+        self.received = Some(mission.clone());
         self.first_shot = self.shutter.next_number();
         self.push = PushMonitor::new();
         self.frozen_plan = WindowPlan::with_capacity(flight.settings().window_capacity());
