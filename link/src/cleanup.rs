@@ -6,9 +6,20 @@
 //!   `Node::list` and removed with `DeadNodeView::blocking_remove_stale_resources`, which also
 //!   takes them off every service they were on. iceoryx2 does the same when a node is created
 //!   (`cleanup_dead_nodes_on_creation`); doing it first, ourselves, gives the count that the
-//!   processes log. Measured with iceoryx2 0.10: a node SIGKILLed once it is up is removed
-//!   whole; one killed while it was still making its ports can leave its monitor files in
-//!   `nodes/` that iceoryx2 reports as cleaned up.
+//!   processes log. Measured with iceoryx2 0.10 (docs/protocol.md, "Clean starts and
+//!   exits"): a node SIGKILLed once it is up is removed whole. One killed while it starts
+//!   leaves one of two things that iceoryx2's cleanup does not remove:
+//!   - **a node without its details** (killed before `node.details` was written): iceoryx2
+//!     cleans such a node in its default domain, not ours, and fails, so its monitor files
+//!     stayed in `nodes/`. It is cleaned here in this domain.
+//!   - **a service stuck in creation** (killed between writing a service's static config and
+//!     finishing it, the file still of the owner-read-write mode iceoryx2 gives a service
+//!     being set up): every later open of the service waited its creation timeout and failed
+//!     with `HangsInCreation`, so the next onboard could not start. The services a dead node
+//!     was on are read from its service tags before it is removed, and the static config of
+//!     each that is still being set up is removed first: its creator is dead, so nothing
+//!     will finish it. (A live process makes a service anew only once it is gone, so a dead
+//!     node's tag does not name a service that a live one is making.)
 //! - **At a clean exit** ([`LinkConfig::remove_leftovers`], after the process dropped its
 //!   node): a dropped node removes its own files, and the last node of a service removes the
 //!   service, but iceoryx2 keeps two things on purpose: its 16-byte node counter
@@ -18,15 +29,22 @@
 //!   that starts a node meanwhile makes the counter again (node ids also hold the process id
 //!   and the creation time, so a counter that starts over at 0 repeats none).
 
+use std::os::unix::fs::PermissionsExt;
 use std::path::PathBuf;
 
-use iceoryx2::node::{NodeListFailure, NodeState};
+use iceoryx2::config::Config;
+use iceoryx2::node::{DeadNodeView, NodeDetails, NodeListFailure, NodeState, NodeView};
 use iceoryx2::prelude::*;
 
 use crate::services::{LinkConfig, LinkConfigError};
 
 /// How long the start waits for another process that is removing the same dead node.
 const DEAD_NODE_WAIT: core::time::Duration = core::time::Duration::from_millis(500);
+
+/// The mode of a static config file that iceoryx2 0.10 is still setting up
+/// (`iceoryx2-cal`'s `static_storage::file`, `INIT_PERMISSIONS`: owner read and write; a
+/// finished one is owner read only).
+const IN_CREATION_MODE: u32 = 0o600;
 
 /// What [`LinkConfig::remove_dead_nodes`] found.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -35,6 +53,8 @@ pub struct DeadNodes {
     pub removed: usize,
     /// Dead nodes whose resources could not be removed (another user's, say).
     pub failed: usize,
+    /// Services a dead node left stuck in creation, removed.
+    pub stuck_services: usize,
 }
 
 /// What [`LinkConfig::remove_leftovers`] did.
@@ -81,16 +101,36 @@ impl LinkConfig {
     pub fn remove_dead_nodes(&self) -> Result<DeadNodes, CleanupError> {
         let config = self.iceoryx_config()?;
         let mut found = DeadNodes::default();
+        let mut dead = Vec::new();
         Node::<ipc::Service>::list(&config, |state| {
             if let NodeState::Dead(view) = state {
-                match view.blocking_remove_stale_resources(DEAD_NODE_WAIT) {
-                    Ok(()) => found.removed += 1,
-                    Err(_) => found.failed += 1,
-                }
+                dead.push(view);
             }
             CallbackProgression::Continue
         })
         .map_err(|source| CleanupError::List { source })?;
+        for view in dead {
+            let id = *view.id();
+            // Before the node's cleanup, which removes its tags: a start killed after that
+            // would leave a stuck service that no dead node points to any more.
+            let services = service_tags(&config, id.value());
+            found.stuck_services += remove_stuck_services(&config, &services);
+            let removed = if view.details().is_some() {
+                view.blocking_remove_stale_resources(DEAD_NODE_WAIT)
+            } else {
+                // Without its details iceoryx2 would clean it in its default domain.
+                let details = NodeDetails::__internal_new(&None, &config);
+                DeadNodeView::<ipc::Service>::__internal_blocking_remove_stale_resources(
+                    id,
+                    details,
+                    DEAD_NODE_WAIT,
+                )
+            };
+            match removed {
+                Ok(()) => found.removed += 1,
+                Err(_) => found.failed += 1,
+            }
+        }
         Ok(found)
     }
 
@@ -137,4 +177,43 @@ impl LinkConfig {
         }
         Ok(Leftovers::Removed)
     }
+}
+
+/// The hashes of the services the node `node_id` was on: its service tags, the files
+/// `<prefix><hash><service tag suffix>` of its folder in `nodes/`; none when they cannot be
+/// read.
+fn service_tags(config: &Config, node_id: u128) -> Vec<String> {
+    let g = &config.global;
+    let folder = PathBuf::from(g.node_dir().to_string()).join(node_id.to_string());
+    let (prefix, suffix) = (g.prefix.to_string(), g.node.service_tag_suffix.to_string());
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return Vec::new();
+    };
+    entries
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            let hash = name.strip_prefix(&prefix)?.strip_suffix(&suffix)?;
+            Some(hash.to_owned())
+        })
+        .collect()
+}
+
+/// Removes the static config of each of `services` that is still being set up (its creator,
+/// a dead node, will never finish it); returns how many were removed.
+fn remove_stuck_services(config: &Config, services: &[String]) -> usize {
+    let g = &config.global;
+    let folder = PathBuf::from(g.service_dir().to_string());
+    let (prefix, suffix) = (
+        g.prefix.to_string(),
+        g.service.static_config_storage_suffix.to_string(),
+    );
+    services
+        .iter()
+        .map(|hash| folder.join(format!("{prefix}{hash}{suffix}")))
+        .filter(|path| {
+            std::fs::symlink_metadata(path)
+                .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o7777 == IN_CREATION_MODE)
+                && std::fs::remove_file(path).is_ok()
+        })
+        .count()
 }

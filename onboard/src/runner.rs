@@ -221,9 +221,10 @@ impl Runner {
         let dead = settings.link.remove_dead_nodes()?;
         if dead != DeadNodes::default() {
             log!(
-                "removed the stale resources of {} dead node(s) ({} could not be removed)",
+                "removed the stale resources of {} dead node(s) ({} could not be removed) and {} service(s) they left stuck in creation",
                 dead.removed,
-                dead.failed
+                dead.failed,
+                dead.stuck_services
             );
         }
         let node = settings.link.node("onboard")?;

@@ -122,3 +122,39 @@ fn a_killed_onboard_is_cleaned_up_at_the_next_start_and_a_clean_flight_leaves_no
     left.sort();
     assert_eq!(left, ["out"], "only the report's folder stays in the root");
 }
+
+#[test]
+fn an_onboard_killed_while_it_starts_leaves_no_service_stuck_in_creation() {
+    let iso = Isolation::new("startkill");
+    // Onboards killed while they start, at delays that span a start (measured in release:
+    // from about 3 to 8 ms a service it was making is left stuck in creation, and every
+    // later open of it failed with `HangsInCreation`; docs/protocol.md). Each start removes
+    // what the one before left stuck, and the flight below must start and pass. (A node
+    // killed before its monitor is made is not removed: docs/protocol.md.)
+    let mut stuck = 0;
+    for delay_us in (0..16_000).step_by(250) {
+        let mut onboard = iso.onboard(&[]);
+        std::thread::sleep(Duration::from_micros(delay_us));
+        stop(&mut onboard, libc::SIGKILL);
+        stuck += in_creation(&iso.root.join("services"));
+    }
+    assert!(
+        stuck > 0,
+        "no kill left a service in creation: the sweep missed the start"
+    );
+    let (run, report) = iso.fly(SIDE, &["--no-rehearsal"]);
+    assert_passed(&run, &report);
+    assert_eq!(in_creation(&iso.root.join("services")), 0);
+}
+
+/// The static configs in `services` of services being set up (iceoryx2 0.10 gives them the
+/// owner-read-write mode until they are finished, owner-read after).
+fn in_creation(services: &std::path::Path) -> usize {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::read_dir(services).map_or(0, |entries| {
+        entries
+            .filter_map(|e| e.ok()?.metadata().ok())
+            .filter(|m| m.is_file() && m.permissions().mode() & 0o7777 == 0o600)
+            .count()
+    })
+}

@@ -47,8 +47,8 @@ impl Ports {
         if dead != DeadNodes::default() {
             eprintln!(
                 "host-sim: removed the stale resources of {} dead node(s) ({} could not be \
-                 removed)",
-                dead.removed, dead.failed
+                 removed) and {} service(s) they left stuck in creation",
+                dead.removed, dead.failed, dead.stuck_services
             );
         }
         let node = config.node("host-sim-fc")?;
