@@ -8,10 +8,14 @@
 //!   (`cleanup_dead_nodes_on_creation`); doing it first, ourselves, gives the count that the
 //!   processes log. Measured with iceoryx2 0.10 (docs/protocol.md, "Clean starts and
 //!   exits"): a node SIGKILLed once it is up is removed whole. One killed while it starts
-//!   leaves one of two things that iceoryx2's cleanup does not remove:
-//!   - **a node without its details** (killed before `node.details` was written): iceoryx2
-//!     cleans such a node in its default domain, not ours, and fails, so its monitor files
-//!     stayed in `nodes/`. It is cleaned here in this domain.
+//!   can leave what iceoryx2's cleanup does not remove:
+//!   - **a node whose details cannot be read**: iceoryx2 cleans it with its default config,
+//!     another domain than ours (`DeadNodeView::remove_stale_resources_impl`); it is
+//!     cleaned here with this domain's.
+//!   - **a node killed before its monitor was made** (in its first 3 ms or so): iceoryx2
+//!     does not list it, or fails to clean it (`InternalError`), so its folder and monitor
+//!     files stay in `nodes/`. Not removed yet: telling such a node's process dead needs its
+//!     process id, which iceoryx2 keeps to itself.
 //!   - **a service stuck in creation** (killed between writing a service's static config and
 //!     finishing it, the file still of the owner-read-write mode iceoryx2 gives a service
 //!     being set up): every later open of the service waited its creation timeout and failed
