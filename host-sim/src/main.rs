@@ -148,6 +148,14 @@ struct FlyArgs {
     /// Use an onboard already running under --prefix/--root; the mission is uploaded.
     #[arg(long)]
     connect: bool,
+    /// How the flight controller talks to onboard: iceoryx2 (its peer), or mavlink (as an
+    /// autopilot over UDP loopback, with searchplan-bridge started between them).
+    #[arg(long, value_enum, default_value_t = host_sim::fly::LinkKind::Iceoryx2)]
+    link: host_sim::fly::LinkKind,
+    /// The bridge executable of --link mavlink (default: `searchplan-bridge` beside
+    /// host-sim).
+    #[arg(long)]
+    bridge: Option<PathBuf>,
     /// Mean wind, the air's velocity, m/s: X,Y,Z.
     #[arg(long, value_parser = parse_vec3, allow_hyphen_values = true)]
     wind: Option<[f64; 3]>,
@@ -395,6 +403,8 @@ fn fly_command(args: FlyArgs) -> Exit {
         prefix: args.prefix,
         root: args.root,
         connect: args.connect,
+        link_kind: args.link,
+        bridge: args.bridge,
         disturbances: Disturbances {
             wind_mps: args.wind.unwrap_or([0.0; 3]).into(),
             turbulence: args.turbulence,

@@ -1,4 +1,4 @@
-//! The onboard child: started with the mission file, the link's prefix and root and the
+//! The onboard child (and the bridge's, with `--link mavlink`): started with the mission file, the link's prefix and root and the
 //! passthrough arguments; killed, restarted and stopped for the fault injections and at the
 //! end of the flight.
 
@@ -58,6 +58,23 @@ impl Onboard {
         };
         onboard.start()?;
         Ok(onboard)
+    }
+
+    /// Starts the bridge (`--bridge`, or `searchplan-bridge` beside this executable) with
+    /// `args`.
+    pub(super) fn bridge(opts: &FlyOptions, args: Vec<String>) -> Result<Self, FlyError> {
+        let path = match &opts.bridge {
+            Some(p) => p.clone(),
+            None => std::env::current_exe()
+                .map(|p| p.with_file_name("searchplan-bridge"))
+                .map_err(FlyError::OnboardPath)?,
+        };
+        let mut bridge = Self {
+            command: Some((path, args)),
+            child: None,
+        };
+        bridge.start()?;
+        Ok(bridge)
     }
 
     /// Starts the child (again); nothing when connected.

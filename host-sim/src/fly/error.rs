@@ -71,6 +71,15 @@ pub enum FlyError {
     /// A port on onboard's services could not be created.
     #[error(transparent)]
     Port(#[from] PortError),
+    /// The simulated autopilot's MAVLink socket could not be opened.
+    #[error("autopilot: {0}")]
+    MavlinkOpen(#[from] searchplan_bridge::udp::OpenError),
+    /// The simulated autopilot's MAVLink socket failed.
+    #[error("autopilot: {0}")]
+    Mavlink(#[from] searchplan_bridge::udp::IoError),
+    /// The bridge did not come up within [`STARTUP_WAIT`](super::STARTUP_WAIT), or exited.
+    #[error("the bridge did not come up (no heartbeat, or no state publisher)")]
+    BridgeNotUp,
     /// The onboard child exited before it came up.
     #[error("onboard exited before it came up")]
     ExitedBeforeUp,

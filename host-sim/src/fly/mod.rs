@@ -28,6 +28,7 @@
 //! - `session`: the flight, tick by tick.
 //! - `error`: why `fly` could not fly.
 
+mod autopilot;
 mod child;
 mod error;
 mod flown;
@@ -36,7 +37,7 @@ mod ports;
 mod session;
 
 use std::path::Path;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use planner_core::horizon::{plan_flight, HorizonSettings};
 use planner_core::mission::Mission;
@@ -46,12 +47,13 @@ use searchplan_link::services::LinkConfig;
 
 use crate::report::RehearsalFigures;
 
+use autopilot::Autopilot;
 use child::{Onboard, MISSION_FILE};
 pub use error::FlyError;
 pub use flown::FlownFlight;
 pub use options::{
-    FlyOptions, ABORT_SETTLE_S, CRASH_DEPTH_M, DEAD_PLANNER_HOLD_S, LOCK_STEP_WAIT, REST_SPEED_MPS,
-    STARTUP_WAIT, STATE_RATE_HZ,
+    FlyOptions, LinkKind, ABORT_SETTLE_S, CRASH_DEPTH_M, DEAD_PLANNER_HOLD_S, HOVER_THRUST,
+    LOCK_STEP_WAIT, REST_SPEED_MPS, STARTUP_WAIT, STATE_RATE_HZ,
 };
 use ports::Ports;
 use session::Session;
@@ -134,15 +136,77 @@ fn fly_in(
     prefix: &str,
     root: &Path,
 ) -> Result<FlownFlight, FlyError> {
-    let ports = Ports::open(prefix, root)?;
+    let mavlink = opts.link_kind == LinkKind::Mavlink;
+    let ports = Ports::open(prefix, root, !mavlink)?;
     let mut onboard = if opts.connect {
         Onboard::connected()
     } else {
         Onboard::spawn(mission, opts, prefix, root)?
     };
+    let mut autopilot = None;
+    let mut bridge = None;
+    if mavlink {
+        let a = Autopilot::open(mission.dynamics.mass_kg, HOVER_THRUST, 0)?;
+        bridge = Some(Onboard::bridge(
+            opts,
+            bridge_args(mission, opts, &a, prefix, root),
+        )?);
+        autopilot = Some(a);
+    }
     ports.await_onboard(&mut onboard)?;
+    if let (Some(a), Some(b)) = (&mut autopilot, &mut bridge) {
+        await_bridge(&ports, a, b)?;
+    }
     if opts.connect {
         ports.upload(mission)?;
     }
-    Session::new(mission, opts, &ports, onboard).run(route)
+    let flown = Session::new(mission, opts, &ports, onboard, autopilot).run(route);
+    drop(bridge);
+    flown
+}
+
+/// The bridge's command line: MAVLink to `autopilot`'s port, PX4's rules, onboard's domain,
+/// the vehicle's mass and hover thrust, lock-step unless `--speed`.
+fn bridge_args(
+    mission: &Mission,
+    opts: &FlyOptions,
+    autopilot: &Autopilot,
+    prefix: &str,
+    root: &Path,
+) -> Vec<String> {
+    let mut args: Vec<String> = vec![
+        "--mavlink".into(),
+        format!("udpout:127.0.0.1:{}", autopilot.port()),
+        "--mass-kg".into(),
+        mission.dynamics.mass_kg.to_string(),
+        "--hover-thrust".into(),
+        HOVER_THRUST.to_string(),
+        "--autopilot".into(),
+        "px4".into(),
+        "--prefix".into(),
+        prefix.to_owned(),
+        "--root".into(),
+        root.to_string_lossy().into_owned(),
+    ];
+    if opts.speed.is_none() {
+        args.push("--lock-step".into());
+    }
+    args
+}
+
+/// Waits up to [`STARTUP_WAIT`] for the bridge: its heartbeat over MAVLink and its state
+/// publisher on iceoryx2.
+fn await_bridge(
+    ports: &Ports,
+    autopilot: &mut Autopilot,
+    bridge: &mut Onboard,
+) -> Result<(), FlyError> {
+    let started = Instant::now();
+    while !(autopilot.bridge_heard() && ports.state_published()) {
+        if bridge.died() || started.elapsed() > STARTUP_WAIT {
+            return Err(FlyError::BridgeNotUp);
+        }
+        autopilot.wait(Duration::from_millis(10))?;
+    }
+    Ok(())
 }

@@ -24,6 +24,21 @@ pub const CRASH_DEPTH_M: f64 = 0.1;
 /// How long the FC waits for onboard to come up, wall time.
 pub const STARTUP_WAIT: Duration = Duration::from_secs(30);
 
+/// The normalised thrust that hovers, of the simulated autopilot (`--link mavlink`): PX4's
+/// default `MPC_THR_HOVER`. It scales the thrust of `ATTITUDE_TARGET`; the bridge is told it.
+pub const HOVER_THRUST: f64 = 0.5;
+
+/// How the flight controller talks to onboard.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum LinkKind {
+    /// Over iceoryx2, as onboard's peer (docs/protocol.md).
+    #[default]
+    Iceoryx2,
+    /// As an autopilot over MAVLink v2 on UDP loopback, with `searchplan-bridge` between it
+    /// and onboard (docs/protocol.md, "MAVLink").
+    Mavlink,
+}
+
 /// How `host-sim fly` runs.
 #[derive(Debug, Clone)]
 pub struct FlyOptions {
@@ -37,6 +52,10 @@ pub struct FlyOptions {
     pub root: Option<PathBuf>,
     /// Use an onboard already running under the prefix.
     pub connect: bool,
+    /// iceoryx2 to onboard, or MAVLink to the bridge.
+    pub link_kind: LinkKind,
+    /// The bridge executable (default: `searchplan-bridge` beside this one).
+    pub bridge: Option<PathBuf>,
     /// Wind, noise, latency, drops.
     pub disturbances: Disturbances,
     /// Extra arguments for a child onboard (`--max-nodes`, `--budget-share`...).

@@ -26,19 +26,26 @@ use super::options::STARTUP_WAIT;
 pub(super) struct Ports {
     pub(super) node: Node<ipc::Service>,
     services: Services,
+    /// The flight controller's own ports; `None` when the bridge holds them (`--link
+    /// mavlink`: host-sim then reads only onboard's statuses and replies here).
+    pub(super) fc: Option<FcPorts>,
+    pub(super) status_sub: Subscriber<ipc::Service, PlannerStatus, ()>,
+    pub(super) reply_sub: Subscriber<ipc::Service, UploadReply, ()>,
+}
+
+/// The flight controller's ports: the state's one writer, the setpoints read.
+pub(super) struct FcPorts {
     pub(super) state_pub: Publisher<ipc::Service, VehicleState, ()>,
     pub(super) state_note: Notifier<ipc::Service>,
     pub(super) sp_sub: Subscriber<ipc::Service, Setpoint, ()>,
     pub(super) sp_listen: Listener<ipc::Service>,
-    pub(super) status_sub: Subscriber<ipc::Service, PlannerStatus, ()>,
-    pub(super) reply_sub: Subscriber<ipc::Service, UploadReply, ()>,
 }
 
 impl Ports {
     /// The node `host-sim-fc` under `prefix` and `root`, after the dead nodes of that
     /// domain are removed (an onboard killed in an earlier flight), every service of the
-    /// contract and the FC's ports on them.
-    pub(super) fn open(prefix: &str, root: &Path) -> Result<Self, FlyError> {
+    /// contract and the FC's ports on them (with `fc_ports`; without, the bridge's).
+    pub(super) fn open(prefix: &str, root: &Path, fc_ports: bool) -> Result<Self, FlyError> {
         let config = LinkConfig {
             prefix: prefix.to_owned(),
             root: Some(root.to_path_buf()),
@@ -56,27 +63,11 @@ impl Ports {
         let subscriber = |port: &'static str| {
             move |source| FlyError::Port(PortError::Subscriber { port, source })
         };
-        // The state's single writer first: a second flight controller on this prefix and
-        // root is refused here, naming them, before it reads anything.
-        let Outlet {
-            publisher: state_pub,
-            notifier: state_note,
-        } = services.state.outlet("state publisher")?;
-        let sp_sub = services
-            .setpoint
-            .data
-            .subscriber_builder()
-            .create()
-            .map_err(subscriber("setpoint subscriber"))?;
-        let sp_listen = services
-            .setpoint
-            .event
-            .listener_builder()
-            .create()
-            .map_err(|source| PortError::Listener {
-                port: "setpoint listener",
-                source,
-            })?;
+        let fc = if fc_ports {
+            Some(FcPorts::open(&services)?)
+        } else {
+            None
+        };
         let status_sub = services
             .status
             .data
@@ -92,13 +83,20 @@ impl Ports {
         Ok(Self {
             node,
             services,
-            state_pub,
-            state_note,
-            sp_sub,
-            sp_listen,
+            fc,
             status_sub,
             reply_sub,
         })
+    }
+
+    /// True once a flight controller (the bridge) publishes states.
+    pub(super) fn state_published(&self) -> bool {
+        self.services
+            .state
+            .data
+            .dynamic_config()
+            .number_of_publishers()
+            > 0
     }
 
     /// Waits up to [`STARTUP_WAIT`] for onboard to come up: its state subscriber and
@@ -180,5 +178,41 @@ impl Ports {
             }
         }
         Err(FlyError::NoUploadAnswer)
+    }
+}
+
+impl FcPorts {
+    /// The FC's ports on `services`.
+    fn open(services: &Services) -> Result<Self, FlyError> {
+        let subscriber = |port: &'static str| {
+            move |source| FlyError::Port(PortError::Subscriber { port, source })
+        };
+        // The state's single writer first: a second flight controller on this prefix and
+        // root is refused here, naming them, before it reads anything.
+        let Outlet {
+            publisher: state_pub,
+            notifier: state_note,
+        } = services.state.outlet("state publisher")?;
+        let sp_sub = services
+            .setpoint
+            .data
+            .subscriber_builder()
+            .create()
+            .map_err(subscriber("setpoint subscriber"))?;
+        let sp_listen = services
+            .setpoint
+            .event
+            .listener_builder()
+            .create()
+            .map_err(|source| PortError::Listener {
+                port: "setpoint listener",
+                source,
+            })?;
+        Ok(Self {
+            state_pub,
+            state_note,
+            sp_sub,
+            sp_listen,
+        })
     }
 }

@@ -5,8 +5,6 @@
 
 use std::time::{Duration, Instant};
 
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::*;
 use nalgebra::Vector3;
 use planner_core::mission::Mission;
 use planner_core::route::Route;
@@ -14,6 +12,7 @@ use searchplan_link::contract::{
     new_run_id, HoldReason, PlannerMode, PlannerStatus, Setpoint, VehicleState, CONTRACT_VERSION,
 };
 
+use super::autopilot::Autopilot;
 use super::child::Onboard;
 use super::error::FlyError;
 use super::flown::FlownFlight;
@@ -36,6 +35,9 @@ pub(super) struct Session<'a> {
     opts: &'a FlyOptions,
     ports: &'a Ports,
     onboard: Onboard,
+    /// The MAVLink side (`--link mavlink`): states go out and setpoints come in through it,
+    /// not through `ports`.
+    mavlink: Option<Autopilot>,
     fc: FlightController,
     /// The disturbances' draws: state drops and noise.
     rng: SplitMix64,
@@ -66,25 +68,33 @@ pub(super) struct Session<'a> {
 const H: f64 = 1.0 / STATE_RATE_HZ;
 
 impl<'a> Session<'a> {
-    /// A flight of `mission` on `ports`, with onboard up.
+    /// A flight of `mission` on `ports` (or on `mavlink`, with the bridge up), with onboard
+    /// up.
     pub(super) fn new(
         mission: &'a Mission,
         opts: &'a FlyOptions,
         ports: &'a Ports,
         onboard: Onboard,
+        mavlink: Option<Autopilot>,
     ) -> Self {
         let d = &opts.disturbances;
+        let run_id = new_run_id();
+        let mavlink = mavlink.map(|mut a| {
+            a.set_run_id(run_id);
+            a
+        });
         Self {
             mission,
             opts,
             ports,
             onboard,
+            mavlink,
             fc: FlightController::new(mission.dynamics, mission.start, d.wind_mps, d.latency_s),
             rng: SplitMix64::new(d.seed),
             air: Air::new(d),
             bias: PositionBias::new(d.noise_bias_m, SplitMix64::new(d.seed ^ BIAS_STREAM)),
             intake: Intake {
-                run_id: new_run_id(),
+                run_id,
                 drops: SplitMix64::new(d.seed ^ 0x5E7_9017),
                 drop_rate: d.drop_rate,
                 gaps: Vec::new(),
@@ -119,6 +129,7 @@ impl<'a> Session<'a> {
                 tracking: TrackingFigures::of(Vec::new()),
                 end_time_s: 0.0,
                 wall_s: 0.0,
+                mavlink: None,
             },
             samples: Vec::new(),
             statuses: Vec::new(),
@@ -242,11 +253,14 @@ impl<'a> Session<'a> {
             run_id: self.intake.run_id,
         };
         self.sequence += 1;
-        self.ports
-            .state_pub
-            .send_copy(state)
-            .map_err(FlyError::StateSend)?;
-        let _ = self.ports.state_note.notify();
+        match (&mut self.mavlink, &self.ports.fc) {
+            (Some(autopilot), _) => autopilot.send_state(&state)?,
+            (None, Some(fc)) => {
+                fc.state_pub.send_copy(state).map_err(FlyError::StateSend)?;
+                let _ = fc.state_note.notify();
+            }
+            (None, None) => unreachable!("Ports::open makes the FC's ports without MAVLink"),
+        }
         self.link.states_published += 1;
         Ok(Some(Instant::now()))
     }
@@ -263,10 +277,7 @@ impl<'a> Session<'a> {
                     if left.is_zero() {
                         break;
                     }
-                    let _ = self
-                        .ports
-                        .sp_listen
-                        .timed_wait(|_| {}, left.min(Duration::from_millis(50)));
+                    self.wait_for_setpoints(left.min(Duration::from_millis(50)));
                     self.drain(t, &mut answered);
                 }
                 if answered {
@@ -374,6 +385,7 @@ impl<'a> Session<'a> {
             refused: self.statuses.last().map_or(0, |s| s.pictures_refused),
         };
         link.tracking = self.fc.tracking();
+        link.mavlink = self.mavlink.as_ref().map(|a| a.figures.clone());
         FlownFlight {
             trajectory: Trajectory::new(self.samples),
             statuses: self.statuses,
@@ -383,17 +395,49 @@ impl<'a> Session<'a> {
         }
     }
 
+    /// Waits up to `wait` for setpoints to come in.
+    fn wait_for_setpoints(&mut self, wait: Duration) {
+        match (&mut self.mavlink, &self.ports.fc) {
+            (Some(autopilot), _) => {
+                if let Err(e) = autopilot.wait(wait) {
+                    eprintln!("host-sim: {e}");
+                }
+            }
+            (None, Some(fc)) => {
+                let _ = fc.sp_listen.timed_wait(|_| {}, wait);
+            }
+            (None, None) => {}
+        }
+    }
+
     /// Takes every setpoint waiting at FC time `t`; `answered` when one answers the last
     /// state published. True when any came.
     fn drain(&mut self, t: f64, answered: &mut bool) -> bool {
-        self.intake.drain(
-            &self.ports.sp_sub,
-            &mut self.fc,
-            &mut self.link,
-            t,
-            self.sequence,
-            answered,
-        )
+        let mut any = false;
+        let next = self.sequence;
+        match (&mut self.mavlink, &self.ports.fc) {
+            (Some(autopilot), _) => {
+                if let Err(e) = autopilot.wait(Duration::ZERO) {
+                    eprintln!("host-sim: {e}");
+                }
+                for sp in autopilot.take() {
+                    any |= self
+                        .intake
+                        .take(sp, &mut self.fc, &mut self.link, t, next, answered);
+                }
+            }
+            (None, Some(fc)) => {
+                while let Ok(Some(sample)) = fc.sp_sub.receive() {
+                    let sp = *sample.payload();
+                    drop(sample);
+                    any |= self
+                        .intake
+                        .take(sp, &mut self.fc, &mut self.link, t, next, answered);
+                }
+            }
+            (None, None) => {}
+        }
+        any
     }
 }
 
@@ -411,47 +455,41 @@ struct Intake {
 }
 
 impl Intake {
-    /// Takes every setpoint of this run waiting at FC time `t` (those of another run are
-    /// counted, not flown); `answered` when one answers state `next_sequence - 1`. True when
-    /// any of this run came.
-    fn drain(
+    /// Takes setpoint `sp`, received at FC time `t`: one of another run is counted, not
+    /// flown; `answered` when it answers state `next_sequence - 1`. True when of this run.
+    fn take(
         &mut self,
-        sub: &Subscriber<ipc::Service, Setpoint, ()>,
+        sp: Setpoint,
         fc: &mut FlightController,
         link: &mut LinkFigures,
         t: f64,
         next_sequence: u64,
         answered: &mut bool,
     ) -> bool {
-        let mut any = false;
-        while let Ok(Some(sample)) = sub.receive() {
-            let sp = *sample.payload();
-            drop(sample);
-            if sp.run_id != self.run_id {
-                link.setpoints_other_run += 1;
-                continue;
-            }
-            any = true;
-            let now = Instant::now();
-            if let Some(prev) = self.last_wall {
-                self.gaps.push((now - prev).as_secs_f64() * 1e3);
-            }
-            self.last_wall = Some(now);
-            self.gap_fc_max_s = self.gap_fc_max_s.max(t - self.last_fc_s);
-            self.last_fc_s = t;
-            link.setpoints_received += 1;
-            if sp.state_sequence + 1 == next_sequence {
-                *answered = true;
-            }
-            if self.drops.chance(self.drop_rate) {
-                link.setpoints_dropped += 1;
-                continue;
-            }
-            if fc.receive(sp, t).is_err() {
-                link.setpoints_refused += 1;
-            }
+        if sp.run_id != self.run_id {
+            link.setpoints_other_run += 1;
+            return false;
         }
-        any
+        let now = Instant::now();
+        if let Some(prev) = self.last_wall {
+            self.gaps.push((now - prev).as_secs_f64() * 1e3);
+        }
+        self.last_wall = Some(now);
+        self.gap_fc_max_s = self.gap_fc_max_s.max(t - self.last_fc_s);
+        self.last_fc_s = t;
+        link.setpoints_received += 1;
+        // An answer to no state (the simulated autopilot's u64::MAX) wraps to 0.
+        if sp.state_sequence.wrapping_add(1) == next_sequence {
+            *answered = true;
+        }
+        if self.drops.chance(self.drop_rate) {
+            link.setpoints_dropped += 1;
+            return true;
+        }
+        if fc.receive(sp, t).is_err() {
+            link.setpoints_refused += 1;
+        }
+        true
     }
 }
 

@@ -69,6 +69,30 @@ pub struct LinkFigures {
     pub end_time_s: f64,
     /// Wall time of the flight, seconds.
     pub wall_s: f64,
+    /// The simulated autopilot's MAVLink side (`--link mavlink` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mavlink: Option<MavlinkFigures>,
+}
+
+/// What the simulated autopilot heard over MAVLink (`host-sim fly --link mavlink`).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct MavlinkFigures {
+    /// Messages received from the bridge.
+    pub messages_received: u64,
+    /// Datagrams that were not (wholly) MAVLink v2.
+    pub garbage_datagrams: u64,
+    /// Setpoints older than one already received (re-sends that crossed a newer one): not
+    /// flown.
+    pub setpoints_stale: u64,
+    /// Setpoints in a frame other than `MAV_FRAME_LOCAL_NED`: not flown.
+    pub setpoints_refused: u64,
+    /// `MAV_CMD_IMAGE_START_CAPTURE` commands received (retries included).
+    pub capture_commands: u64,
+    /// `MAV_CMD_DO_SET_MODE` requests received.
+    pub mode_requests: u64,
+    /// Setpoints received before the first mode request (PX4 enters offboard only with
+    /// setpoints already streaming).
+    pub setpoints_before_mode_request: Option<u64>,
 }
 
 /// The FC's failsafe holds.

@@ -21,7 +21,9 @@ use crate::disturbance::Disturbances;
 use crate::judge::{judge, Verdict};
 use crate::trajectory::Trajectory;
 
-pub use link::{EndReason, FailsafeFigures, LinkFigures, PictureFigures, TrackingFigures};
+pub use link::{
+    EndReason, FailsafeFigures, LinkFigures, MavlinkFigures, PictureFigures, TrackingFigures,
+};
 pub use planning::{Fallbacks, PeriodFigures, Planning, Quantiles};
 pub use rehearsal::{RehearsalFigures, RehearsedCandidate};
 
