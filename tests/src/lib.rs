@@ -2,7 +2,8 @@
 //! each run under its own iceoryx2 prefix and root.
 //!
 //! The binaries are not this package's, so `CARGO_BIN_EXE_*` does not name them. The tests
-//! build them once per test binary with `cargo build --release -p host-sim -p onboard` into
+//! build them once per test binary with `cargo build --release -p host-sim -p onboard -p
+//! searchplan-bridge` into
 //! the target folder this test binary runs from (release: the planner's timing is part of
 //! what is tested, and an unoptimised planner overruns its budget), and run them from there.
 
@@ -35,14 +36,23 @@ pub fn bin(name: &str) -> PathBuf {
         let target = target_dir();
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".to_owned());
         let status = Command::new(cargo)
-            .args(["build", "--release", "-p", "host-sim", "-p", "onboard"])
+            .args([
+                "build",
+                "--release",
+                "-p",
+                "host-sim",
+                "-p",
+                "onboard",
+                "-p",
+                "searchplan-bridge",
+            ])
             .env("CARGO_TARGET_DIR", &target)
             .current_dir(ROOT)
             .status()
             .expect("cargo runs");
         assert!(
             status.success(),
-            "cargo build of host-sim and onboard failed"
+            "cargo build of host-sim, onboard and the bridge failed"
         );
         target.join("release")
     });
