@@ -17,6 +17,7 @@ pub mod fly;
 pub mod judge;
 pub mod nominal;
 pub mod plots;
+pub mod qgc;
 pub mod reference;
 pub mod report;
 pub mod scip;

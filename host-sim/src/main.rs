@@ -118,6 +118,15 @@ enum Command {
         /// scripts/scip-venv first), handed each horizon's P2 as an LP file.
         #[arg(long, value_enum, default_value_t = host_sim::reference::ReferenceSolver::BranchAndBound, requires = "reference")]
         solver: host_sim::reference::ReferenceSolver,
+        /// Also write the planned flight as a QGroundControl plan file: a waypoint per
+        /// period, camera triggers at the pictures, the goal last.
+        #[arg(long, conflicts_with = "reference")]
+        export_qgc: Option<PathBuf>,
+        /// Where the world's origin (0, 0, 0) is on the earth for --export-qgc:
+        /// LAT,LON,ALT (degrees, degrees, metres above sea level; default PX4 SITL's home,
+        /// 47.397742,8.545594,488).
+        #[arg(long, requires = "export_qgc", value_parser = parse_origin)]
+        origin: Option<host_sim::qgc::Origin>,
     },
     /// Fly a mission as the flight controller and vehicle against the onboard process over
     /// iceoryx2 (lock-step by default), judge it and write report.json (with a "link"
@@ -225,6 +234,10 @@ fn parse_vec3(text: &str) -> Result<[f64; 3], String> {
     <[f64; 3]>::try_from(parts).map_err(|_| "expected X,Y,Z".to_owned())
 }
 
+fn parse_origin(text: &str) -> Result<host_sim::qgc::Origin, String> {
+    text.parse().map_err(|e| format!("{e}"))
+}
+
 fn parse_non_negative(text: &str) -> Result<f64, String> {
     match text.trim().parse::<f64>() {
         Ok(x) if x >= 0.0 && x.is_finite() => Ok(x),
@@ -266,6 +279,8 @@ fn run(cli: Cli) -> Exit {
             no_rehearsal,
             reference,
             solver,
+            export_qgc,
+            origin,
         } => {
             let mission = match load(&mission) {
                 Ok(m) => m,
@@ -301,8 +316,13 @@ fn run(cli: Cli) -> Exit {
             }
             settings.rehearse = !no_rehearsal;
             printed(
-                plan(&mission, &settings, &out)
-                    .map(|r| (r.summary(), Exit::of_verdict(r.verdict.passed))),
+                plan(
+                    &mission,
+                    &settings,
+                    &out,
+                    export_qgc.map(|file| (file, origin.unwrap_or_default())),
+                )
+                .map(|r| (r.summary(), Exit::of_verdict(r.verdict.passed))),
                 &out,
             )
         }
@@ -334,6 +354,7 @@ fn plan(
     mission: &Mission,
     settings: &FlightSettings,
     out: &std::path::Path,
+    export_qgc: Option<(PathBuf, host_sim::qgc::Origin)>,
 ) -> Result<Report, Box<dyn std::error::Error>> {
     let bar = ProgressBar::new(settings.max_steps as u64);
     bar.set_style(
@@ -347,6 +368,13 @@ fn plan(
     bar.finish_and_clear();
     let report = flight.report(mission);
     report.write(out, mission, &flight.route, &flight.trajectory)?;
+    if let Some((file, origin)) = export_qgc {
+        let plan = host_sim::qgc::plan_file(&flight.trajectory, &origin);
+        let text = serde_json::to_string_pretty(&plan)?;
+        std::fs::write(&file, text + "\n")
+            .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        println!("  QGroundControl plan written to {}", file.display());
+    }
     Ok(report)
 }
 
