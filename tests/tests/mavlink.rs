@@ -106,3 +106,24 @@ fn the_autopilot_hears_setpoints_at_20_hz_or_more_in_real_time() {
     assert!(gaps["median"].as_f64().unwrap() <= 50.0, "{gaps}");
     assert_eq!(link["failsafe"]["engaged"], 0, "{link}");
 }
+
+/// The MAVLink link falls silent (no state messages for 1.5 s of FC time): the bridge
+/// publishes no states, so onboard holds as for a silent flight controller (StaleState),
+/// then resumes when the link does, and the flight still passes (docs/protocol.md,
+/// "MAVLink", link loss).
+#[test]
+fn a_silent_mavlink_link_gets_a_stale_state_hold_and_the_flight_resumes() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let iso = Isolation::new("mvp");
+    let (run, report) = iso.fly(
+        "missions/paper-face-side.toml",
+        &["--link", "mavlink", "--pause-at", "5", "--pause-for", "1.5"],
+    );
+    let link = &report["link"];
+    let reasons = link["hold_reasons_seen"].as_array().unwrap();
+    assert!(reasons.iter().any(|r| r == "StaleState"), "{link}");
+    let modes = link["modes_seen"].as_array().unwrap();
+    assert!(modes.iter().any(|m| m == "SafeHold"), "{link}");
+    assert_passed(&run, &report);
+    assert_eq!(link["end"], "done", "{link}");
+}
