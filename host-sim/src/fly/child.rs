@@ -67,7 +67,7 @@ impl Onboard {
             Some(p) => p.clone(),
             None => std::env::current_exe()
                 .map(|p| p.with_file_name("searchplan-bridge"))
-                .map_err(FlyError::OnboardPath)?,
+                .map_err(FlyError::BridgePath)?,
         };
         let mut bridge = Self {
             command: Some((path, args)),

@@ -50,6 +50,9 @@ pub enum FlyError {
     /// The onboard executable beside this one could not be found.
     #[error("cannot find onboard: {0}")]
     OnboardPath(#[source] io::Error),
+    /// The bridge executable beside this one could not be found.
+    #[error("cannot find searchplan-bridge: {0}")]
+    BridgePath(#[source] io::Error),
     /// The onboard child could not be started.
     #[error("cannot start {}: {source}", path.display())]
     Start {
