@@ -96,19 +96,18 @@ fn finite(message: &'static str, fields: &[(&'static str, f64)]) -> Result<(), I
     }
 }
 
+/// A message's `x, y, z, vx, vy, vz`, checked finite.
+fn position_velocity(message: &'static str, values: [f32; 6]) -> Result<[f64; 6], InputError> {
+    let names = ["x", "y", "z", "vx", "vy", "vz"];
+    let fields: [(&'static str, f64); 6] =
+        core::array::from_fn(|i| (names[i], f64::from(values[i])));
+    finite(message, &fields)?;
+    Ok(fields.map(|(_, v)| v))
+}
+
 /// `LOCAL_POSITION_NED` as a fix in ENU.
 pub fn fix_from_local_position(m: &LOCAL_POSITION_NED_DATA) -> Result<Fix, InputError> {
-    let fields = [
-        ("x", m.x),
-        ("y", m.y),
-        ("z", m.z),
-        ("vx", m.vx),
-        ("vy", m.vy),
-        ("vz", m.vz),
-    ]
-    .map(|(f, v)| (f, f64::from(v)));
-    finite("LOCAL_POSITION_NED", &fields)?;
-    let v = fields.map(|(_, v)| v);
+    let v = position_velocity("LOCAL_POSITION_NED", [m.x, m.y, m.z, m.vx, m.vy, m.vz])?;
     Ok(Fix {
         time_s: f64::from(m.time_boot_ms) / 1e3,
         position_m: ned_to_enu([v[0], v[1], v[2]]),
@@ -122,16 +121,7 @@ pub fn fix_from_local_position(m: &LOCAL_POSITION_NED_DATA) -> Result<Fix, Input
 /// which is rotated by the attitude.
 pub fn fix_from_odometry(m: &ODOMETRY_DATA) -> Result<(Fix, f64), InputError> {
     const MESSAGE: &str = "ODOMETRY";
-    let fields = [
-        ("x", m.x),
-        ("y", m.y),
-        ("z", m.z),
-        ("vx", m.vx),
-        ("vy", m.vy),
-        ("vz", m.vz),
-    ]
-    .map(|(f, v)| (f, f64::from(v)));
-    finite(MESSAGE, &fields)?;
+    let v = position_velocity(MESSAGE, [m.x, m.y, m.z, m.vx, m.vy, m.vz])?;
     if !matches!(
         m.frame_id,
         MavFrame::MAV_FRAME_LOCAL_NED | MavFrame::MAV_FRAME_LOCAL_FRD
@@ -142,7 +132,6 @@ pub fn fix_from_odometry(m: &ODOMETRY_DATA) -> Result<(Fix, f64), InputError> {
             frame: m.frame_id,
         });
     }
-    let v = fields.map(|(_, v)| v);
     let body_velocity = [v[3], v[4], v[5]];
     let velocity_ned = match m.child_frame_id {
         MavFrame::MAV_FRAME_LOCAL_NED | MavFrame::MAV_FRAME_LOCAL_FRD => body_velocity,
