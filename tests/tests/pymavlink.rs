@@ -34,6 +34,8 @@ const MASS_KG: f64 = 1.5;
 #[test]
 fn pymavlink_decodes_every_message_the_bridge_sends_and_the_bridge_takes_pymavlinks() {
     let python = venv_python();
+    // Built (on first use) before the check starts: it waits only 30 s for the bridge.
+    let bridge_bin = bin("searchplan-bridge");
     let iso = Isolation::new("pym");
     let mut script = Command::new(&python)
         .arg(format!("{ROOT}/scripts/pymavlink-check.py"))
@@ -55,7 +57,7 @@ fn pymavlink_decodes_every_message_the_bridge_sends_and_the_bridge_takes_pymavli
     let services = open_services(&node).unwrap();
     let outlet = services.setpoint.outlet("setpoint publisher").unwrap();
     let states = services.state.data.subscriber_builder().create().unwrap();
-    let mut bridge = Command::new(bin("searchplan-bridge"))
+    let mut bridge = Command::new(&bridge_bin)
         .args(["--mavlink", &format!("udpout:127.0.0.1:{port}")])
         .args(["--mass-kg", &MASS_KG.to_string(), "--autopilot", "px4"])
         .args(["--prefix", &iso.prefix])
