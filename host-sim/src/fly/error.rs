@@ -50,6 +50,9 @@ pub enum FlyError {
     /// The onboard executable beside this one could not be found.
     #[error("cannot find onboard: {0}")]
     OnboardPath(#[source] io::Error),
+    /// The bridge executable beside this one could not be found.
+    #[error("cannot find searchplan-bridge: {0}")]
+    BridgePath(#[source] io::Error),
     /// The onboard child could not be started.
     #[error("cannot start {}: {source}", path.display())]
     Start {
@@ -71,6 +74,15 @@ pub enum FlyError {
     /// A port on onboard's services could not be created.
     #[error(transparent)]
     Port(#[from] PortError),
+    /// The simulated autopilot's MAVLink socket could not be opened.
+    #[error("autopilot: {0}")]
+    MavlinkOpen(#[from] searchplan_bridge::udp::OpenError),
+    /// The simulated autopilot's MAVLink socket failed.
+    #[error("autopilot: {0}")]
+    Mavlink(#[from] searchplan_bridge::udp::IoError),
+    /// The bridge did not come up within [`STARTUP_WAIT`](super::STARTUP_WAIT), or exited.
+    #[error("the bridge did not come up (no heartbeat, or no state publisher)")]
+    BridgeNotUp,
     /// The onboard child exited before it came up.
     #[error("onboard exited before it came up")]
     ExitedBeforeUp,
