@@ -13,7 +13,8 @@ use clarabel::solver::{
 use core::cell::Cell;
 use core::time::Duration;
 use planner_core::bnb::{
-    BnbError, BnbSettings, BranchAndBound, Clock, Limits, Outcome, Status, StopReason,
+    BnbError, BnbSettings, BranchAndBound, Clock, Limits, NoStructure, NodePool, Outcome, Status,
+    StopReason,
 };
 use planner_core::miqp::{Miqp, MiqpBuilder, RowId, VarId, VarSpec};
 
@@ -475,6 +476,46 @@ fn matches_exhaustive_enumeration() {
         infeasible > SEEDS as usize / 10 && infeasible < SEEDS as usize / 2,
         "{infeasible} infeasible"
     );
+}
+
+/// Searches of different problems taking turns in one pool of open nodes (as a horizon's
+/// windows of several sizes do) find what the enumeration finds; a search without a pool of
+/// its own finds nothing through `solve` and says so.
+#[test]
+fn searches_taking_turns_in_one_pool_match_exhaustive_enumeration() {
+    let instances: Vec<Instance> = (0..60)
+        .map(|seed| Instance::random(&mut Rng(seed)))
+        .collect();
+    let problems: Vec<_> = instances.iter().map(|inst| inst.to_miqp().0).collect();
+    let settings = BnbSettings::default();
+    let mut searches: Vec<BranchAndBound> = problems
+        .iter()
+        .map(|m| BranchAndBound::without_pool(m, settings).expect("solver"))
+        .collect();
+    let most = searches.iter().map(BranchAndBound::binaries).max().unwrap();
+    let mut pool = NodePool::new(&settings, most);
+    // Twice round, so that every search finds the pool as the others left it.
+    for round in 0..2 {
+        for (i, (inst, search)) in instances.iter().zip(&mut searches).enumerate() {
+            let out = search.solve_in(&mut pool, None, &CLOCK, &LIMITS, &mut NoStructure);
+            check(
+                inst,
+                &enumerate(inst),
+                out,
+                &format!("instance {i}, round {round}"),
+            );
+        }
+    }
+    let alone = searches[0].solve(None, &CLOCK, &LIMITS);
+    assert_eq!(alone.status, Status::Unknown);
+    assert_eq!(alone.nodes, 0);
+    // A pool without room for the fixings of a problem's binaries is refused the same way.
+    let mut none = NodePool::new(&settings, 0);
+    let i = (0..60)
+        .find(|&i| searches[i].binaries() > 0)
+        .expect("a problem with binaries");
+    let out = searches[i].solve_in(&mut none, None, &CLOCK, &LIMITS, &mut NoStructure);
+    assert_eq!(out.status, Status::Unknown);
 }
 
 /// Feasible instances with their enumeration, for the incumbent tests.

@@ -210,6 +210,24 @@ pub enum BnbError {
     NotBinary(VarId),
 }
 
+/// The open nodes of a search, for searches that take turns with one
+/// ([`BranchAndBound::solve_in`]): a rolling horizon's windows of several sizes run one at a
+/// time, and the pool (`max_open_nodes` slots, most of a search's memory) is the same for all.
+#[derive(Debug)]
+pub struct NodePool {
+    tree: Tree,
+}
+
+impl NodePool {
+    /// A pool of `settings.max_open_nodes` slots for searches over at most `binaries`
+    /// binaries ([`BranchAndBound::binaries`]).
+    pub fn new(settings: &BnbSettings, binaries: usize) -> Self {
+        Self {
+            tree: Tree::new(settings.max_open_nodes, binaries),
+        }
+    }
+}
+
 /// A binary variable as the search sees it.
 #[derive(Clone, Copy, Debug)]
 struct Binary {
@@ -253,6 +271,14 @@ pub struct BranchAndBound {
 impl BranchAndBound {
     /// Builds the clarabel solver for `miqp` and every buffer of the search.
     pub fn new(miqp: &Miqp, settings: BnbSettings) -> Result<Self, BnbError> {
+        let mut search = Self::without_pool(miqp, settings)?;
+        search.tree = Tree::new(settings.max_open_nodes, search.binaries.len());
+        Ok(search)
+    }
+
+    /// [`new`](Self::new) without a pool of open nodes of its own: it searches in one passed
+    /// to [`solve_in`](Self::solve_in).
+    pub fn without_pool(miqp: &Miqp, settings: BnbSettings) -> Result<Self, BnbError> {
         settings.validate()?;
         let solver = DefaultSolver::new(
             miqp.p(),
@@ -296,11 +322,16 @@ impl BranchAndBound {
                 of
             },
             node_loaded: false,
-            tree: Tree::new(settings.max_open_nodes, binaries.len()),
+            tree: Tree::new(0, 0),
             binaries,
             candidate: vec![0.0; miqp.num_vars()],
             outcome: Outcome::new(miqp.num_vars()),
         })
+    }
+
+    /// The problem's binaries.
+    pub fn binaries(&self) -> usize {
+        self.binaries.len()
     }
 
     /// The problem as the solver holds it.

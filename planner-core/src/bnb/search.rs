@@ -2,7 +2,9 @@
 //! (node selection, pruning, rounding and branching as the [module docs](super) describe).
 
 use super::relaxation::{set_binary_bounds, Relaxation};
-use super::{BranchAndBound, Clock, Limits, NoStructure, Outcome, Status, StopReason, Structure};
+use super::{
+    BranchAndBound, Clock, Limits, NoStructure, NodePool, Outcome, Status, StopReason, Structure,
+};
 use crate::miqp::VarId;
 use core::cmp::Ordering;
 use core::time::Duration;
@@ -85,11 +87,12 @@ impl BranchAndBound {
     ) -> &Outcome {
         let start = clock.now();
         self.start_search(incumbent);
-        if !self.load_root::<S>() {
+        // Without a pool of open nodes (see `solve_in`), nothing can be searched.
+        if !self.tree.fits(self.binaries.len()) || !self.load_root::<S>() {
             self.outcome.status = Status::Unknown;
             return &self.outcome;
         }
-        self.tree.reset();
+        self.tree.reset(self.binaries.len());
 
         let mut pace = Pace::default();
         let (status, lower) = loop {
@@ -107,6 +110,27 @@ impl BranchAndBound {
         self.outcome.status = status;
         self.outcome.best_bound = lower.min(self.outcome.objective);
         self.outcome.elapsed = clock.now().saturating_sub(start);
+        &self.outcome
+    }
+
+    /// [`solve_with`](Self::solve_with) in a pool of open nodes that several searches take
+    /// turns with (one runs at a time), for a search built by
+    /// [`without_pool`](Self::without_pool). The pool must have room for this problem's
+    /// binaries ([`NodePool::new`]); in one that has not, the search ends at once with
+    /// [`Status::Unknown`]. Nothing is allocated: the pool is swapped in and out.
+    ///
+    /// [`NodePool::new`]: super::NodePool::new
+    pub fn solve_in<S: Structure>(
+        &mut self,
+        pool: &mut NodePool,
+        incumbent: Option<&[f64]>,
+        clock: &impl Clock,
+        limits: &Limits,
+        structure: &mut S,
+    ) -> &Outcome {
+        core::mem::swap(&mut self.tree, &mut pool.tree);
+        self.solve_with(incumbent, clock, limits, structure);
+        core::mem::swap(&mut self.tree, &mut pool.tree);
         &self.outcome
     }
 

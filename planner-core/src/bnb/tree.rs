@@ -105,8 +105,15 @@ impl Tree {
         }
     }
 
-    /// Empties the tree and opens the root (no fixing, bound `-inf`).
-    pub(super) fn reset(&mut self) {
+    /// Whether the pool has slots, each with room for the fixings of `binaries` binaries.
+    pub(super) fn fits(&self, binaries: usize) -> bool {
+        !self.nodes.is_empty() && self.words * 64 >= binaries
+    }
+
+    /// Empties the tree for a search over `binaries` binaries and opens the root (no fixing,
+    /// bound `-inf`).
+    pub(super) fn reset(&mut self, binaries: usize) {
+        self.reserve = binaries;
         let capacity = self.nodes.len() as u32;
         self.free.clear();
         self.free.extend((0..capacity).rev());

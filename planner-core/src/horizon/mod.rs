@@ -455,7 +455,7 @@ impl Horizon {
         deadline: Duration,
         report: &mut StepReport,
     ) -> bool {
-        let sized = self.windows.current();
+        let (sized, pool) = self.windows.current();
         let (window, bnb) = (&mut sized.window, &mut sized.bnb);
         if bnb.update_data(window.miqp()).is_err() {
             return false;
@@ -476,7 +476,7 @@ impl Horizon {
             objective_offset: window.objective_offset(),
         };
         // The window's own presolve runs at every node (`Structure`), with its rounding.
-        let out = bnb.solve_with(incumbent, clock, &limits, window);
+        let out = bnb.solve_in(pool, incumbent, clock, &limits, window);
         report.nodes = out.nodes;
         report.qp_solves = out.qp_solves;
         report.source = match out.status {

@@ -10,7 +10,7 @@
 //! three obstacle slots a window has 1,275 rows; with the one obstacle a building alone is,
 //! 775. The optimum is the same in either (the empty slots' rows hold at every point).
 
-use crate::bnb::{BnbSettings, BranchAndBound};
+use crate::bnb::{BnbSettings, BranchAndBound, NodePool};
 use crate::window::{Window, WindowConfig, WindowInputs, WindowWeights};
 
 use super::HorizonError;
@@ -29,6 +29,9 @@ pub(super) struct Windows {
     /// Indexed by `size * (capacity.targets + 1) + targets`, `size` the position of the
     /// obstacle slots in [`obstacle_sizes`].
     sized: Vec<SizedWindow>,
+    /// The open nodes of whichever window is searched: one at a time, so one pool (most of
+    /// a search's memory) serves them all.
+    pool: NodePool,
     capacity: WindowConfig,
     /// The window of the last [`fit`](Self::fit).
     current: usize,
@@ -102,8 +105,8 @@ impl Windows {
                     .map_err(HorizonError::WindowBuild)?;
                 window.update(hold).map_err(HorizonError::Window)?;
                 window.set_envelope_margin(envelope_margin_m);
-                let mut search =
-                    BranchAndBound::new(window.miqp(), bnb).map_err(HorizonError::Solver)?;
+                let mut search = BranchAndBound::without_pool(window.miqp(), bnb)
+                    .map_err(HorizonError::Solver)?;
                 for (var, priority) in window.branch_priorities() {
                     search
                         .set_branch_priority(var, priority)
@@ -115,9 +118,11 @@ impl Windows {
                 });
             }
         }
+        let binaries = sized.iter().map(|s| s.bnb.binaries()).max().unwrap_or(0);
         Ok(Self {
             current: sized.len() - 1,
             sized,
+            pool: NodePool::new(&bnb, binaries),
             capacity,
         })
     }
@@ -154,9 +159,10 @@ impl Windows {
         self.capacity.obstacles
     }
 
-    /// The window of the last [`fit`](Self::fit).
-    pub fn current(&mut self) -> &mut SizedWindow {
-        &mut self.sized[self.current]
+    /// The window of the last [`fit`](Self::fit), and the pool to search it in
+    /// ([`BranchAndBound::solve_in`]).
+    pub fn current(&mut self) -> (&mut SizedWindow, &mut NodePool) {
+        (&mut self.sized[self.current], &mut self.pool)
     }
 }
 
