@@ -12,6 +12,7 @@
 //! | eq `agent_dynamics`, condensed dynamics of Program P2 | [`dynamics`] |
 //! | eqs `camera_model`, `pd`, `conf` (sec 4.2) | [`camera`] |
 //! | 3D zone construction (sec 5.2.1) | [`zones`] |
+//! | line of sight from a zone region to its cell (not in the paper) | [`visibility`] |
 //! | mission specification (sec 5, 6.1) | [`mission`] |
 //! | reachable sets for presolve and big-M | [`reach`] |
 //! | watching the rolling horizon's progress, escalating, aborting | [`progress`] |
@@ -43,6 +44,7 @@ pub mod progress;
 pub mod reach;
 pub mod sequence;
 pub mod travel;
+pub mod visibility;
 pub mod zones;
 
 #[cfg(feature = "std")]
