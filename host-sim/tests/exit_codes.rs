@@ -52,14 +52,13 @@ fn a_goal_inside_the_building_is_refused_by_every_command() {
 
 #[test]
 fn an_object_whose_zones_are_walled_in_cannot_be_flown() {
-    // A scaffold around the building holds every zone region of it; the start and the goal
-    // are outside. Accepted at load, no route: `plan` and `fly` end before any flight.
-    let path = mission(
-        "walled",
-        "[start]",
-        "[[obstacles]]\nname = \"scaffold\"\n\
-         parts = [{ min = [150.0, 150.0, 0.0], max = [360.0, 270.0, 100.0] }]\n[start]",
-    );
+    // A safety margin of 25 m: the building inflated by it (25.5 m with the radius) holds
+    // every region of zone 1 (at most 24.5 m from the faces, the only zone with p_d >= 0.9),
+    // in view of its cells but where the vehicle may not be; the start and the goal are
+    // outside. Accepted at load, no route: `plan` and `fly` end before any flight. (A solid
+    // around the regions, the other way to wall them in, now hides the cells from them and
+    // is refused at load, docs/design.md §12.)
+    let path = mission("walled", "safety_margin_m = 5.33", "safety_margin_m = 25.0");
     let file = path.to_str().unwrap();
     let out = std::env::temp_dir().join(format!("host-sim-exit-out2-{}", std::process::id()));
     let out = out.to_str().unwrap();

@@ -14,12 +14,17 @@
 //! at least `p_d(s_far)`: that is the zone's guaranteed probability. `s_far` is capped where
 //! `p_d` falls to the required `Q`, and `s_near` is chosen to give the region the largest
 //! volume, since the region's size decides whether a path can visit it at all.
+//!
+//! A region counts for its cell only where the whole cell is in view past every solid
+//! ([`crate::visibility`], docs/design.md §12): a region the cell is partly hidden from is cut
+//! to its largest clear part, or dropped when none is left.
 
 use heapless::Vec;
 
 use crate::camera::Camera;
 use crate::geometry::{Cuboid, Face, FaceDir, Point};
 use crate::limits::{MAX_CUBES_PER_ZONE, MAX_ZONES};
+use crate::visibility::{clear_part, first_blocker};
 
 /// A region side shorter than this (metres) cannot be hit by a tracked vehicle: such a region
 /// counts as none.
@@ -142,6 +147,16 @@ impl FaceGrid {
     /// Every cell, column-major.
     pub fn cells(&self) -> impl Iterator<Item = CellIndex> + '_ {
         (0..self.n_u).flat_map(move |u| (0..self.n_v).map(move |v| CellIndex { u, v }))
+    }
+
+    /// The cell as a flat box on the face.
+    pub fn cell_rect(&self, cell: CellIndex) -> Cuboid {
+        self.slab(
+            cell,
+            (self.cell_u_m() / 2.0, self.cell_v_m() / 2.0),
+            0.0,
+            0.0,
+        )
     }
 
     /// The box spanning `cell` laterally (grown by `lateral_m` on each side) and distances
@@ -295,14 +310,30 @@ pub struct ZoneBuilder<'a> {
     pub q: f64,
     /// Where the vehicle's centre may be (world and ceiling, less the vehicle radius).
     pub envelope: &'a Cuboid,
+    /// What can hide a cell from a region: every obstacle part and object of interest, not
+    /// inflated (the object itself may be among them; it hides none of its own faces).
+    pub solids: &'a [Cuboid],
+}
+
+/// A cell that is out of view from every point of its region in some zone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HiddenCell {
+    /// The face the cell lies on.
+    pub face: FaceDir,
+    /// The cell.
+    pub cell: CellIndex,
+    /// The cell's centre, world frame.
+    pub centre: Point,
+    /// The index in [`ZoneBuilder::solids`] of the first solid between the region and the
+    /// cell.
+    pub blocker: usize,
 }
 
 impl ZoneBuilder<'_> {
     /// The zone of `spec`, with index `index`.
     pub fn zone(&self, index: ZoneIndex, spec: &ZoneSpec) -> Result<Zone, ZoneError> {
         let far = spec.distance_m + spec.depth_m;
-        // Just inside the distance where p_d falls to Q, so p_d >= Q holds in floating point.
-        let q_far = self.camera.max_distance_for_p_m(self.q) - 1e-9;
+        let q_far = self.q_far_m();
         let (cubes, meets_q) = match self.cubes(spec, far.min(q_far))? {
             Some(cubes) => (cubes, true),
             None => match self.cubes(spec, far)? {
@@ -365,7 +396,10 @@ impl ZoneBuilder<'_> {
             for cell in grid.cells() {
                 let interior = grid
                     .slab(cell, (p.half_u_m, p.half_v_m), p.near_m, p.far_m)
-                    .intersection(self.envelope);
+                    .intersection(self.envelope)
+                    .and_then(|r| {
+                        clear_part(&r, &grid.cell_rect(cell), self.solids, MIN_REGION_SIDE_M)
+                    });
                 let Some(interior) = interior else {
                     return Ok(None);
                 };
@@ -373,6 +407,41 @@ impl ZoneBuilder<'_> {
             }
         }
         Ok(Some(cubes))
+    }
+
+    /// The first cell, in the order of the zone's cubes, that has a region within the
+    /// zone's distances where `p_d >= Q` but no part of it in view of the whole cell: the
+    /// cell line of sight alone takes from the zone. `None` when there is none (the zone
+    /// meets `Q`, or fails it for want of room or distance, not of a view).
+    pub fn hidden_cell(&self, spec: &ZoneSpec) -> Option<HiddenCell> {
+        let far = (spec.distance_m + spec.depth_m).min(self.q_far_m());
+        for grid in self.grids(spec) {
+            let p = RegionProfile::largest(self.camera, &grid, spec.distance_m, far)?;
+            for cell in grid.cells() {
+                let Some(region) = grid
+                    .slab(cell, (p.half_u_m, p.half_v_m), p.near_m, p.far_m)
+                    .intersection(self.envelope)
+                else {
+                    continue;
+                };
+                let rect = grid.cell_rect(cell);
+                if clear_part(&region, &rect, self.solids, MIN_REGION_SIDE_M).is_none() {
+                    return Some(HiddenCell {
+                        face: grid.face.dir,
+                        cell,
+                        centre: rect.center(),
+                        blocker: first_blocker(&region, &rect, self.solids).unwrap_or(0),
+                    });
+                }
+            }
+        }
+        None
+    }
+
+    /// Just inside the distance where `p_d` falls to `Q`, so `p_d >= Q` holds in floating
+    /// point.
+    fn q_far_m(&self) -> f64 {
+        self.camera.max_distance_for_p_m(self.q) - 1e-9
     }
 
     fn cubes_without_regions(
@@ -521,12 +590,71 @@ mod tests {
             camera: &paper_camera(),
             q: 0.1,
             envelope: &world(),
+            solids: &[],
         };
         let zone = builder.zone(ZoneIndex(2), &paper_table()[2]).unwrap();
         assert_eq!(zone.cubes.len(), 1);
         assert!(!zone.is_visitable());
         assert!(!zone.meets_q);
         assert_eq!(zone.p_guaranteed, 0.0);
+    }
+
+    #[test]
+    fn a_wall_before_a_face_hides_its_cells_and_no_other_face() {
+        let b = building();
+        let camera = paper_camera();
+        let w = world();
+        // 8 to 10 m south of the south face (y = 180), wider and taller than the building:
+        // nearer than d_min = 17, so between the face and every region of every zone.
+        let wall = Cuboid::new(
+            Point::new(215.0, 170.0, 0.0),
+            Point::new(295.0, 172.0, 80.0),
+        )
+        .unwrap();
+        // The building is passed too: its own faces are not hidden by it.
+        let solids = [wall, b];
+        let builder = |faces| ZoneBuilder {
+            object: &b,
+            faces,
+            camera: &camera,
+            q: 0.9,
+            envelope: &w,
+            solids: &solids,
+        };
+        let spec = paper_table()[0];
+        let walled = builder(&SIDES).zone(ZoneIndex(0), &spec).unwrap();
+        assert!(!walled.meets_q);
+        let hidden = builder(&SIDES)
+            .hidden_cell(&spec)
+            .expect("a south cell is hidden");
+        assert_eq!(hidden.face, FaceDir::South);
+        assert_eq!(hidden.blocker, 0, "the wall, not the building");
+        assert_eq!(hidden.centre.y, 180.0);
+        // Without the south face the zone is what it is without any solid.
+        let others = [FaceDir::West, FaceDir::East, FaceDir::North];
+        let open = ZoneBuilder {
+            solids: &[],
+            ..builder(&others)
+        };
+        assert_eq!(
+            builder(&others).zone(ZoneIndex(0), &spec).unwrap(),
+            open.zone(ZoneIndex(0), &spec).unwrap()
+        );
+        assert!(open.zone(ZoneIndex(0), &spec).unwrap().meets_q);
+        assert_eq!(builder(&others).hidden_cell(&spec), None);
+        // Every region kept sees its whole cell: checked on sampled segments.
+        for c in &builder(&others).zone(ZoneIndex(0), &spec).unwrap().cubes {
+            let r = c.interior.unwrap();
+            let grid = FaceGrid::for_footprint(b.face(c.face), camera.footprint_side_m(22.0));
+            let cell = grid.cell_rect(c.cell);
+            for k in 0..64 {
+                let f = |n: u32| f64::from((k * n) % 7) / 6.0;
+                let p = r.min + (r.max - r.min).component_mul(&Point::new(f(1), f(3), f(5)));
+                let q =
+                    cell.min + (cell.max - cell.min).component_mul(&Point::new(f(5), f(2), f(3)));
+                assert!(!wall.segment_intersects(&p, &q) && !b.segment_intersects(&p, &q));
+            }
+        }
     }
 
     #[test]
@@ -540,6 +668,7 @@ mod tests {
             camera: &camera,
             q,
             envelope: &w,
+            solids: &[],
         };
         let meets = |q| {
             builder(q)

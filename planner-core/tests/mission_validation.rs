@@ -484,3 +484,48 @@ fn start_goal_and_objective_fields() {
         Err(LoadError::Io(_))
     ));
 }
+
+/// `PAPER` with an obstacle `name` of one part `[min, max]` before `[start]`.
+fn with_obstacle(name: &str, min: [f64; 3], max: [f64; 3]) -> String {
+    edit(
+        PAPER,
+        "[start]",
+        &format!(
+            "[[obstacles]]\nname = \"{name}\"\nparts = [{{ min = {min:?}, max = {max:?} }}]\n\n[start]"
+        ),
+    )
+}
+
+#[test]
+fn a_face_hidden_by_a_wall_is_refused_naming_object_face_and_cell() {
+    // Q = 0.9 asks for p_d >= 0.9, so a distance of at most 24.5 m (eq `pd`), and the nearest
+    // zone starts at 17 m: a wall 8 to 10 m south of the south face (y = 180), wider and
+    // taller than the building, stands between the face and every region that could serve.
+    let walled = with_obstacle("screen", [215.0, 170.0, 0.0], [295.0, 172.0, 80.0]);
+    assert_refused(
+        &walled,
+        &[
+            // Zone 1's cells: the footprint at its mid depth (22 m) is 2 * 22 * tan(30 deg)
+            // = 25.4 m, so the 60 m face is cut in 3 x 3 cells of 20 m; cell (0, 0) is the
+            // one at the face's lowest corner (x = 225, z = 0), the first searched.
+            "objects[0] `building` faces[2]: line of sight: cell (u 0, v 0) of the south face \
+             (counted along x and z from its lowest corner) is hidden from its region in zone 1 \
+             by `screen`, and no zone guarantees the object's Q with every cell in view",
+        ],
+    );
+    // The same wall 40 m out, behind every region of zone 1 (17 to 24.5 m): nothing between.
+    Mission::from_toml_str(&with_obstacle(
+        "screen",
+        [215.0, 138.0, 0.0],
+        [295.0, 140.0, 80.0],
+    ))
+    .expect("a wall behind the regions hides nothing");
+    // A wall along the south face but beyond its east end (x > 285 + 24.5): the east face's
+    // regions (x in [302, 309.5]) see past it, so it hides nothing either.
+    Mission::from_toml_str(&with_obstacle(
+        "shed",
+        [312.0, 150.0, 0.0],
+        [320.0, 172.0, 80.0],
+    ))
+    .expect("a shed off to the side hides nothing");
+}

@@ -57,6 +57,7 @@ fn zone(c: &Case) -> Option<Zone> {
         camera: &c.camera,
         q: c.q,
         envelope: &world,
+        solids: &[],
     }
     .zone(ZoneIndex(0), &c.spec);
     let r = 2.0 * c.spec.mid_distance_m() * (c.camera.fov_rad / 2.0).tan();

@@ -6,6 +6,7 @@ use heapless::String;
 
 use crate::geometry::{Axis, FaceDir};
 use crate::mission::spec::Name;
+use crate::zones::CellIndex;
 
 /// A dotted path to a field of the mission file, such as `obstacles[1].parts[0].min`.
 pub type FieldPath = String<64>;
@@ -138,6 +139,26 @@ pub enum Problem {
         /// The best the other searched faces allow together (none if it is the only one).
         others_best: Option<f64>,
     },
+    /// Line of sight (docs/design.md §12): a cell of a searched face is hidden by a solid
+    /// from every part of its region in the nearest zone that would guarantee `Q` without
+    /// solids, and no zone guarantees `Q` with every cell in view. The object is named in
+    /// the field (an error must stay small: it is returned by value, also on board).
+    #[error(
+        "line of sight: cell (u {}, v {}) of the {} face (counted along {} and {} from its \
+         lowest corner) is hidden from its region in zone {zone} by `{blocker}`, and no zone \
+         guarantees the object's Q with every cell in view",
+        cell.u, cell.v, face.name(), Along(face.plane_axes().0), Along(face.plane_axes().1)
+    )]
+    CellHidden {
+        /// The face the cell lies on.
+        face: FaceDir,
+        /// The cell, column `u` and row `v` on the face (`zones::FaceGrid`).
+        cell: CellIndex,
+        /// The zone (1 the nearest) whose region the cell is hidden from.
+        zone: u8,
+        /// The first obstacle or object between the region and the cell.
+        blocker: Name,
+    },
     /// A fixed capacity is exceeded.
     #[error("more than {max} needed: the planner's capacity {limit} is {max}")]
     Capacity {
@@ -173,6 +194,19 @@ impl fmt::Display for Num {
         } else {
             write!(f, "{v}")
         }
+    }
+}
+
+/// An axis as a message prints it: `x`, `y` or `z`.
+struct Along(Axis);
+
+impl fmt::Display for Along {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self.0 {
+            Axis::X => "x",
+            Axis::Y => "y",
+            Axis::Z => "z",
+        })
     }
 }
 

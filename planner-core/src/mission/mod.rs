@@ -84,6 +84,8 @@ pub struct Weights {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mission {
     spec: MissionSpec,
+    /// Every obstacle part and object, raw: what can hide a cell from a region.
+    sight: Vec<Cuboid, MAX_SOLIDS>,
     /// The world box.
     pub world: Cuboid,
     /// Where the vehicle's centre may be: the world less the vehicle radius, below the
@@ -200,8 +202,26 @@ impl Mission {
 
         let mut objects = Vec::new();
         for (i, o) in s.objects.iter().enumerate() {
-            let object = validate_object(i, o, &world, &camera, &envelope, &zone_specs)?;
-            let _ = objects.push(object);
+            let _ = objects.push(validate_object(i, o, &world)?);
+        }
+        // What can hide a face from the camera: every solid, raw (docs/design.md §12).
+        let mut sight: Vec<Cuboid, MAX_SOLIDS> = Vec::new();
+        let mut sight_names: Vec<Name, MAX_SOLIDS> = Vec::new();
+        for (name, c) in named_solids(&obstacles, &objects) {
+            // Cannot fail: the obstacles' parts and the objects are within MAX_SOLIDS.
+            let _ = sight.push(c);
+            let _ = sight_names.push(name.clone());
+        }
+        for (i, object) in objects.iter().enumerate() {
+            let builder = ZoneBuilder {
+                object: &object.cuboid,
+                faces: &object.faces,
+                camera: &camera,
+                q: object.q,
+                envelope: &envelope,
+                solids: &sight,
+            };
+            check_zones(i, object, &builder, &zone_specs, &sight_names)?;
         }
 
         let start = State {
@@ -295,6 +315,7 @@ impl Mission {
         Ok(Self {
             world,
             envelope,
+            sight,
             dynamics,
             radius_m: v.radius_m,
             safety_margin_m: v.safety_margin_m,
@@ -347,7 +368,14 @@ impl Mission {
             camera: &self.camera,
             q: object.q,
             envelope: &self.envelope,
+            solids: &self.sight,
         }
+    }
+
+    /// Every obstacle part, then every object of interest, not inflated: what can hide a
+    /// face cell from the camera (docs/design.md §12).
+    pub fn sight_solids(&self) -> &[Cuboid] {
+        &self.sight
     }
 
     /// Every zone around `object`, zone 1 first.
@@ -458,9 +486,6 @@ fn validate_object(
     i: usize,
     o: &ObjectSpec,
     world: &Cuboid,
-    camera: &Camera,
-    envelope: &Cuboid,
-    zone_specs: &[ZoneSpec],
 ) -> Result<ObjectOfInterest, MissionError> {
     let c = cuboid(
         format_args!("objects[{i}]"),
@@ -500,15 +525,30 @@ fn validate_object(
             },
         ));
     }
+    Ok(ObjectOfInterest {
+        name: o.name.clone(),
+        cuboid: c,
+        faces: o.faces.clone(),
+        q,
+    })
+}
+
+/// Refuses object `i` unless one of its zones guarantees its `Q` over all its faces with
+/// every cell in view; `names` are those of `builder.solids`.
+fn check_zones(
+    i: usize,
+    o: &ObjectOfInterest,
+    builder: &ZoneBuilder<'_>,
+    zone_specs: &[ZoneSpec],
+    names: &[Name],
+) -> Result<(), MissionError> {
     // The best guarantee of any zone over `faces`, one zone at a time: a zone is large, and
     // only its guarantee is kept.
-    let best_over = |faces: &[FaceDir]| -> Result<(f64, bool), MissionError> {
+    let best_over = |faces: &[FaceDir], solids: &[Cuboid]| -> Result<(f64, bool), MissionError> {
         let builder = ZoneBuilder {
-            object: &c,
             faces,
-            camera,
-            q: o.q,
-            envelope,
+            solids,
+            ..*builder
         };
         let (mut best, mut met) = (0.0_f64, false);
         for (k, spec) in zone_specs.iter().enumerate() {
@@ -520,40 +560,62 @@ fn validate_object(
         }
         Ok((best, met))
     };
-    let (best, met) = best_over(&o.faces)?;
-    if !met {
-        // Name the face that holds the guarantee down, and what the others reach without it.
-        let mut face = (FaceDir::Top, f64::INFINITY);
-        for &f in &o.faces {
-            let (p, _) = best_over(&[f])?;
-            if p < face.1 {
-                face = (f, p);
-            }
-        }
-        let others: Vec<FaceDir, MAX_FACES> =
-            o.faces.iter().copied().filter(|&f| f != face.0).collect();
-        let others_best = if others.is_empty() {
-            None
-        } else {
-            Some(best_over(&others)?.0)
-        };
-        return Err(MissionError::at(
-            format_args!("objects[{i}].q"),
-            Problem::NoZoneMeetsQ {
-                q: o.q,
-                best,
-                face: face.0,
-                face_best: face.1,
-                others_best,
-            },
-        ));
+    let solids = builder.solids;
+    let (best, met) = best_over(&o.faces, solids)?;
+    if met {
+        return Ok(());
     }
-    Ok(ObjectOfInterest {
-        name: o.name.clone(),
-        cuboid: c,
-        faces: o.faces.clone(),
-        q: o.q,
-    })
+    // A zone that would meet Q but for line of sight: name the first cell it hides.
+    let (_, met_in_the_open) = best_over(&o.faces, &[])?;
+    if met_in_the_open {
+        let open = ZoneBuilder {
+            solids: &[],
+            ..*builder
+        };
+        let hidden = zone_specs.iter().enumerate().find_map(|(k, spec)| {
+            let meets = open.zone(ZoneIndex(k as u8), spec).is_ok_and(|z| z.meets_q);
+            meets
+                .then(|| builder.hidden_cell(spec).map(|h| (k, h)))
+                .flatten()
+        });
+        if let Some((k, h)) = hidden {
+            let face_index = o.faces.iter().position(|&f| f == h.face).unwrap_or(0);
+            return Err(MissionError::at(
+                format_args!("objects[{i}] `{}` faces[{face_index}]", o.name),
+                Problem::CellHidden {
+                    face: h.face,
+                    cell: h.cell,
+                    zone: u8::try_from(k + 1).unwrap_or(u8::MAX),
+                    blocker: names.get(h.blocker).cloned().unwrap_or_default(),
+                },
+            ));
+        }
+    }
+    // Name the face that holds the guarantee down, and what the others reach without it.
+    let mut face = (FaceDir::Top, f64::INFINITY);
+    for &f in &o.faces {
+        let (p, _) = best_over(&[f], solids)?;
+        if p < face.1 {
+            face = (f, p);
+        }
+    }
+    let others: Vec<FaceDir, MAX_FACES> =
+        o.faces.iter().copied().filter(|&f| f != face.0).collect();
+    let others_best = if others.is_empty() {
+        None
+    } else {
+        Some(best_over(&others, solids)?.0)
+    };
+    Err(MissionError::at(
+        format_args!("objects[{i}].q"),
+        Problem::NoZoneMeetsQ {
+            q: o.q,
+            best,
+            face: face.0,
+            face_best: face.1,
+            others_best,
+        },
+    ))
 }
 
 fn zone_error(field: impl core::fmt::Display, e: ZoneError) -> MissionError {
