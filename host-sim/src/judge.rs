@@ -12,12 +12,23 @@
 //! - `p_d(d) >= Q - `[`P_DETECT_TOLERANCE`] for the object's `Q`.
 //!
 //! Its footprint is the square of side `r(d) = 2 d tan(phi / 2)` centred on the projection of
-//! the position onto the face plane ([`footprint_on`]); a shot is *used* when that square
-//! overlaps the face with positive area. The covered fraction of the face is computed
-//! **exactly**: the union of the footprints, clipped to the face, is swept in strips between
+//! the position onto the face plane ([`planner_core::zones::footprint_on`]); a shot is *used*
+//! when some of that square on the face, of positive area, is in view (below). The covered
+//! fraction of the face is computed **exactly** from the pieces in view: their union, clipped
+//! to the face, is swept in strips between
 //! consecutive footprint edges, merging the covered intervals of each strip. A face is
-//! searched when the fraction is at least `1 - `[`COVERAGE_EPSILON`]. Occlusion (a shot
-//! whose view of the face is blocked by an obstacle) is not modelled.
+//! searched when the fraction is at least `1 - `[`COVERAGE_EPSILON`].
+//!
+//! # Line of sight (docs/design.md §12)
+//! A footprint counts only where the face is in view from the camera past every obstacle part
+//! and object of interest ([`Mission::sight_solids`], raw). Each footprint is cut, as a
+//! quadtree in face coordinates, into pieces each wholly in view (the hull of the camera
+//! position and the piece meets no solid's interior, an exact test,
+//! [`planner_core::visibility::hull_meets_interior`]) or wholly hidden by one solid
+//! ([`planner_core::visibility::hidden_by`]); only the pieces in view enter the union. A
+//! piece still undecided at [`SIGHT_DEPTH`] halvings (a sliver along a shadow's edge,
+//! 1/256 of the footprint's side) counts as hidden: the judge never counts more than the
+//! camera saw, and may count a little less along the edge of a shadow.
 //!
 //! # Safety
 //! The path is the straight line between consecutive samples (the samples are the flown
@@ -41,12 +52,14 @@
 
 use planner_core::camera::Camera;
 use planner_core::dynamics::Bounds3;
-use planner_core::geometry::{Cuboid, Face, FaceDir, Point};
+use planner_core::geometry::{Cuboid, FaceDir, Point};
 use planner_core::mission::{Mission, ObjectOfInterest};
-use planner_core::zones::footprint_on;
 use serde::Serialize;
 
 use crate::trajectory::{Sample, Trajectory};
+
+mod coverage;
+use coverage::judge_face;
 
 /// Largest angle between a shot's optical axis and a face's inward normal for the shot to
 /// count for that face, degrees. Also the largest yaw error reported as a heading mismatch.
@@ -65,6 +78,10 @@ pub const VELOCITY_TOLERANCE_MPS: f64 = 1e-6;
 pub const POSITION_TOLERANCE_M: f64 = 1e-6;
 /// How close to a multiple of `dT` a sample time must be to be a step instant, seconds.
 pub const STEP_INSTANT_TOLERANCE_S: f64 = 1e-9;
+
+/// Halvings of a footprint, per side, before a piece that is neither wholly in view nor
+/// wholly hidden is counted as hidden.
+pub const SIGHT_DEPTH: u32 = 8;
 
 /// Most pieces one segment between samples is cut into (a guard against absurd time gaps).
 const MAX_PIECES_PER_SEGMENT: usize = 1_000_000;
@@ -151,7 +168,7 @@ pub struct FaceVerdict {
     pub uncovered_area_m2: f64,
     /// True when `covered_fraction >= 1 - COVERAGE_EPSILON`.
     pub searched: bool,
-    /// Shots that count for this face and overlap it.
+    /// Shots that count for this face and see some of it (line of sight).
     pub shots_used: u32,
     /// The lowest `p_d` among the used shots.
     pub min_p_detect: Option<f64>,
@@ -246,7 +263,7 @@ pub fn judge(mission: &Mission, trajectory: &Trajectory) -> Verdict {
     let objects: Vec<ObjectVerdict> = mission
         .objects
         .iter()
-        .map(|o| judge_object(&mission.camera, o, samples))
+        .map(|o| judge_object(&mission.camera, o, samples, mission.sight_solids()))
         .collect();
     let all_faces_searched = objects.iter().all(|o| o.searched);
     let min_p_detect = objects
@@ -335,11 +352,16 @@ fn angle_between(a: f64, b: f64) -> f64 {
     d.min(std::f64::consts::TAU - d)
 }
 
-fn judge_object(camera: &Camera, object: &ObjectOfInterest, samples: &[Sample]) -> ObjectVerdict {
+fn judge_object(
+    camera: &Camera,
+    object: &ObjectOfInterest,
+    samples: &[Sample],
+    solids: &[Cuboid],
+) -> ObjectVerdict {
     let faces: Vec<FaceVerdict> = object
         .faces
         .iter()
-        .map(|&dir| judge_face(camera, &object.cuboid.face(dir), object.q, samples))
+        .map(|&dir| judge_face(camera, &object.cuboid.face(dir), object.q, samples, solids))
         .collect();
     ObjectVerdict {
         name: object.name.as_str().to_owned(),
@@ -347,117 +369,6 @@ fn judge_object(camera: &Camera, object: &ObjectOfInterest, samples: &[Sample]) 
         searched: faces.iter().all(|f| f.searched),
         faces,
     }
-}
-
-/// A footprint clipped to the face: `[u0, u1] x [v0, v1]` in face coordinates.
-#[derive(Debug, Clone, Copy)]
-struct Rect {
-    u0: f64,
-    u1: f64,
-    v0: f64,
-    v1: f64,
-}
-
-fn judge_face(camera: &Camera, face: &Face, q: f64, samples: &[Sample]) -> FaceVerdict {
-    let normal = face.dir.normal();
-    let inward = -normal;
-    let cos_tolerance = CAMERA_AXIS_TOLERANCE_DEG.to_radians().cos();
-    let mut rects = Vec::new();
-    let mut min_p: Option<f64> = None;
-    for s in samples {
-        let Some(shot) = s.camera else { continue };
-        let axis = shot.axis();
-        let norm = axis.norm();
-        if !(norm.is_finite() && norm > 0.0) || axis.dot(&inward) / norm < cos_tolerance {
-            continue;
-        }
-        let p = s.position();
-        let d = (p - face.origin).dot(&normal);
-        if d.is_nan() || d <= 0.0 {
-            continue;
-        }
-        let p_d = camera.p_detect(d);
-        if p_d < q - P_DETECT_TOLERANCE {
-            continue;
-        }
-        let (u, v, r) = footprint_on(face, camera, &p);
-        let rect = Rect {
-            u0: (u - r / 2.0).max(0.0),
-            u1: (u + r / 2.0).min(face.size_u),
-            v0: (v - r / 2.0).max(0.0),
-            v1: (v + r / 2.0).min(face.size_v),
-        };
-        if rect.u1 > rect.u0 && rect.v1 > rect.v0 {
-            rects.push(rect);
-            min_p = Some(min_p.map_or(p_d, |m| m.min(p_d)));
-        }
-    }
-    let (covered, gap) = union_area(&rects, face.size_u, face.size_v);
-    let area = face.area();
-    let covered_fraction = (covered / area).clamp(0.0, 1.0);
-    FaceVerdict {
-        face: face.dir,
-        covered_fraction,
-        uncovered_area_m2: (area - covered).max(0.0),
-        searched: covered_fraction >= 1.0 - COVERAGE_EPSILON,
-        shots_used: rects.len() as u32,
-        min_p_detect: min_p,
-        largest_gap_m: gap.map(|(u, v)| {
-            let p = face.point(u, v, 0.0);
-            [p.x, p.y, p.z]
-        }),
-    }
-}
-
-/// The area of the union of `rects` (all within `[0, size_u] x [0, size_v]`), exact up to
-/// rounding, and the centre `(u, v)` of the largest uncovered piece of a strip.
-fn union_area(rects: &[Rect], size_u: f64, size_v: f64) -> (f64, Option<(f64, f64)>) {
-    let mut edges: Vec<f64> = rects
-        .iter()
-        .flat_map(|r| [r.u0, r.u1])
-        .chain([0.0, size_u])
-        .collect();
-    edges.sort_by(f64::total_cmp);
-    edges.dedup();
-    let mut area = 0.0;
-    let mut gap: Option<(f64, (f64, f64))> = None;
-    let mut intervals: Vec<(f64, f64)> = Vec::new();
-    for strip in edges.windows(2) {
-        let (a, b) = (strip[0], strip[1]);
-        let width = b - a;
-        if width <= 0.0 {
-            continue;
-        }
-        intervals.clear();
-        intervals.extend(
-            rects
-                .iter()
-                .filter(|r| r.u0 <= a && r.u1 >= b)
-                .map(|r| (r.v0, r.v1)),
-        );
-        intervals.sort_by(|x, y| x.0.total_cmp(&y.0));
-        // Walk the merged intervals, noting the uncovered pieces between them.
-        let mut reach = 0.0_f64;
-        let mut length = 0.0;
-        let mut note_gap = |lo: f64, hi: f64| {
-            let size = (hi - lo) * width;
-            if hi > lo && gap.is_none_or(|(best, _)| size > best) {
-                gap = Some((size, ((a + b) / 2.0, (lo + hi) / 2.0)));
-            }
-        };
-        for &(v0, v1) in &intervals {
-            if v0 > reach {
-                note_gap(reach, v0);
-            }
-            if v1 > reach {
-                length += v1 - v0.max(reach);
-                reach = v1;
-            }
-        }
-        note_gap(reach, size_v);
-        area += width * length;
-    }
-    (area, gap.map(|(_, centre)| centre))
 }
 
 /// An obstacle part or an object, raw and inflated by the vehicle radius.

@@ -558,3 +558,84 @@ fn exact_coverage_agrees_with_a_fine_raster() {
         assert!(f > 0.2 && f < 1.0);
     }
 }
+
+/// `MISSION` at Q = 0.5 (p_d >= 0.5 up to 54.5 m, eq `pd`) with the obstacle `wall` of one
+/// part `[min, max]`. A wall at y in [150, 152] (28 to 30 m from the south face) hides the face
+/// from zone 2 but not from zone 1's regions (y in [153, 163]), so the mission loads.
+fn walled(min: [f64; 3], max: [f64; 3]) -> Mission {
+    let text = MISSION.replacen("q = 0.9", "q = 0.5", 1).replacen(
+        "[start]",
+        &format!("[[obstacles]]\nname = \"wall\"\nparts = [{{ min = {min:?}, max = {max:?} }}]\n\n[start]"),
+        1,
+    );
+    Mission::from_toml_str(&text).expect("zone 1 sees the face past the wall")
+}
+
+/// The fraction of the south face seen, by ray casting from first principles: the centres of
+/// a 0.25 m grid on the face, each seen when some shot's footprint (side `r(d)` around the
+/// shot's projection) holds it and the segment to it misses every obstacle part.
+fn seen_by_rays(mission: &Mission, samples: &[Sample]) -> f64 {
+    let walls: Vec<_> = mission
+        .obstacles
+        .iter()
+        .flat_map(|o| o.shape.parts.iter().copied())
+        .collect();
+    let n = 240;
+    let mut seen = 0;
+    for i in 0..n {
+        for j in 0..n {
+            let (x, z) = (
+                225.0 + 60.0 * (i as f64 + 0.5) / n as f64,
+                60.0 * (j as f64 + 0.5) / n as f64,
+            );
+            let q = nalgebra::Vector3::new(x, 180.0, z);
+            seen += usize::from(samples.iter().any(|s| {
+                let p = s.position();
+                let half = (180.0 - p.y) * (30f64.to_radians()).tan();
+                (x - p.x).abs() <= half
+                    && (z - p.z).abs() <= half
+                    && walls.iter().all(|w| !w.segment_intersects(&p, &q))
+            }));
+        }
+    }
+    seen as f64 / (n * n) as f64
+}
+
+#[test]
+fn pictures_taken_through_a_wall_count_nothing() {
+    // Nine shots from 45 m (behind the wall): p_d(45) = 1 - 28/75 = 0.63 >= 0.5 and
+    // r(45) = 52 m, so in the open they search the whole face.
+    let shots = grid(45.0, &[]);
+    let open = walled([100.0, 150.0, 0.0], [101.0, 152.0, 1.0]);
+    let f = judge(&open, &Trajectory::new(shots.clone())).objects[0].faces[0].clone();
+    assert!(f.searched && f.shots_used == 9, "{f:?}");
+    // A wall wider and taller than the face between them: nothing is seen.
+    let wall = walled([200.0, 150.0, 0.0], [310.0, 152.0, 100.0]);
+    let f = judge(&wall, &Trajectory::new(shots.clone())).objects[0].faces[0].clone();
+    assert_eq!(f.covered_fraction, 0.0, "{f:?}");
+    assert_eq!(f.shots_used, 0);
+    assert_eq!(f.min_p_detect, None);
+    assert_eq!(seen_by_rays(&wall, &shots), 0.0);
+    // The same shots from 22 m, in front of the wall, see it all.
+    let f = judge(&wall, &Trajectory::new(grid(22.0, &[]))).objects[0].faces[0].clone();
+    assert!(f.searched, "{f:?}");
+}
+
+#[test]
+fn a_wall_hiding_part_of_the_face_hides_what_rays_say() {
+    // A wall before the west half of the face (x <= 255) and below z = 40: from 45 m, the
+    // face is seen where rays pass beside or above it.
+    let wall = walled([200.0, 150.0, 0.0], [255.0, 152.0, 40.0]);
+    let shots = grid(45.0, &[]);
+    let f = judge(&wall, &Trajectory::new(shots.clone())).objects[0].faces[0].clone();
+    let rays = seen_by_rays(&wall, &shots);
+    assert!(rays > 0.3 && rays < 0.95, "{rays}");
+    assert!(!f.searched);
+    // The judge's exact pieces against the grid's: the grid's cells straddling a shadow's
+    // edge (0.25 m) and the judge's undecided slivers (52 / 256 = 0.2 m) are the difference.
+    assert!(
+        (f.covered_fraction - rays).abs() < 0.01,
+        "{} vs {rays}",
+        f.covered_fraction
+    );
+}
