@@ -74,6 +74,26 @@ fn an_object_whose_zones_are_walled_in_cannot_be_flown() {
 }
 
 #[test]
+fn a_face_hidden_by_a_wall_is_refused_by_every_command() {
+    let out = std::env::temp_dir().join(format!("host-sim-exit-out3-{}", std::process::id()));
+    let out = out.to_str().unwrap();
+    let file = "missions/own-walled-face.toml";
+    for command in ["zones", "plan", "fly"] {
+        let args: &[&str] = match command {
+            "zones" => &["zones", file],
+            _ => &[command, file, "--out", out],
+        };
+        assert_exit(
+            &host_sim(args),
+            2,
+            "objects[0] `warehouse` faces[2]: line of sight: cell (u 0, v 0) of the east face \
+             (counted along y and z from its lowest corner) is hidden from its region in zone 1 \
+             by `boundary-wall`",
+        );
+    }
+}
+
+#[test]
 fn a_refused_command_line_exits_2_and_help_gives_the_table() {
     assert_exit(&host_sim(&["plan"]), 2, "<MISSION>");
     // A root and prefix too long for iceoryx2's socket paths, refused before the rehearsal.

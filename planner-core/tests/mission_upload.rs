@@ -3,11 +3,24 @@
 use planner_core::limits::MAX_MISSION_BYTES;
 use planner_core::mission::{Mission, Problem, UploadError};
 
+/// Mission files that show a refusal at load: each must be refused, and is not uploaded.
+const REFUSED_AT_LOAD: &[&str] = &["own-walled-face.toml"];
+
 fn all_missions() -> Vec<Mission> {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../missions");
     let mut out: Vec<Mission> = std::fs::read_dir(dir)
         .unwrap()
-        .map(|e| Mission::load(e.unwrap().path()).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter_map(|path| {
+            let name = path.file_name().unwrap().to_str().unwrap().to_owned();
+            let loaded = Mission::load(&path);
+            if REFUSED_AT_LOAD.contains(&name.as_str()) {
+                assert!(loaded.is_err(), "{name} is accepted");
+                None
+            } else {
+                Some(loaded.unwrap_or_else(|e| panic!("{name}: {e}")))
+            }
+        })
         .collect();
     assert!(out.len() >= 10);
     out.sort_by(|a, b| a.name().cmp(b.name()));

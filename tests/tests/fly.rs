@@ -84,6 +84,10 @@ missions! {
     own_three_objects => "own-three-objects",
 }
 
+/// Mission files that show a refusal at load (line of sight, docs/design.md §12): not flown;
+/// `host-sim/tests/exit_codes.rs` checks that every command refuses them.
+const REFUSED_AT_LOAD: &[&str] = &["own-walled-face"];
+
 #[test]
 fn every_mission_file_is_flown_here() {
     let mut files: Vec<String> = std::fs::read_dir(format!("{ROOT}/missions"))
@@ -92,6 +96,7 @@ fn every_mission_file_is_flown_here() {
             let name = e.unwrap().file_name().into_string().unwrap();
             name.strip_suffix(".toml").map(str::to_owned)
         })
+        .filter(|name| !REFUSED_AT_LOAD.contains(&name.as_str()))
         .collect();
     files.sort();
     let mut flown: Vec<String> = FLOWN.iter().map(|s| (*s).to_owned()).collect();
