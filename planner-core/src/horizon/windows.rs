@@ -10,7 +10,8 @@
 //! three obstacle slots a window has 1,275 rows; with the one obstacle a building alone is,
 //! 775. The optimum is the same in either (the empty slots' rows hold at every point).
 
-use crate::bnb::{BnbSettings, BranchAndBound, NodePool};
+use crate::bnb::{BnbSettings, BranchAndBound, Limits, NodePool};
+use crate::rehearsal::FrozenClock;
 use crate::window::{Window, WindowConfig, WindowInputs, WindowWeights};
 
 use super::HorizonError;
@@ -119,10 +120,25 @@ impl Windows {
             }
         }
         let binaries = sized.iter().map(|s| s.bnb.binaries()).max().unwrap_or(0);
+        let mut pool = NodePool::new(&bnb, binaries);
+        // One search of each window now: clarabel makes some of its storage at its first
+        // solve (its timers), which must not happen in the loop, whenever a window is first
+        // used (onboard/tests/alloc.rs).
+        let first = Limits {
+            max_nodes: 1,
+            ..Limits::default()
+        };
+        for s in &mut sized {
+            s.bnb
+                .update_data(s.window.miqp())
+                .map_err(HorizonError::Solver)?;
+            s.bnb
+                .solve_in(&mut pool, None, &FrozenClock, &first, &mut s.window);
+        }
         Ok(Self {
             current: sized.len() - 1,
             sized,
-            pool: NodePool::new(&bnb, binaries),
+            pool,
             capacity,
         })
     }
