@@ -10,7 +10,10 @@ use crate::disturbance::Disturbances;
 /// States per second of FC time.
 pub const STATE_RATE_HZ: f64 = 50.0;
 /// How long the FC waits, in lock-step, for the setpoint answering a state (wall time).
-pub const LOCK_STEP_WAIT: Duration = Duration::from_secs(1);
+/// Three seconds: beside a CI run on 2 cores, one answer in about three flights of
+/// `tests/tests/fly.rs` came later than one second (onboard syncs its journal to disk at a
+/// flight's start); with one second those flights counted onboard silent.
+pub const LOCK_STEP_WAIT: Duration = Duration::from_secs(3);
 /// How long the failsafe holds after the child died before the flight ends, FC seconds.
 pub const DEAD_PLANNER_HOLD_S: f64 = 2.0;
 /// Speed below which the vehicle rests, m/s.
