@@ -16,7 +16,7 @@ use crate::window::{Window, WindowConfig, WindowInputs, WindowWeights};
 
 use super::HorizonError;
 use crate::dynamics::Dynamics;
-use crate::geometry::Cuboid;
+use crate::geometry::{Cuboid, Point};
 
 /// A window and the search built for its structure.
 pub(super) struct SizedWindow {
@@ -34,6 +34,8 @@ pub(super) struct Windows {
     /// a search's memory) serves them all.
     pool: NodePool,
     capacity: WindowConfig,
+    /// How many obstacle slot counts [`obstacle_sizes`] gives for the capacity.
+    sizes: usize,
     /// The window of the last [`fit`](Self::fit).
     current: usize,
 }
@@ -62,19 +64,13 @@ pub(super) fn reach_m(dynamics: &Dynamics, steps: usize) -> f64 {
 /// is some grown solid's lower corner: at most 36^4 containment tests for the largest
 /// mission ([`crate::limits::MAX_SOLIDS`]).
 pub(super) fn most_in_reach(solids: &[Cuboid], reach_m: f64) -> usize {
-    let grown = |s: &Cuboid| s.inflated(reach_m);
-    let depth = |p: &crate::geometry::Point| {
-        solids
-            .iter()
-            .filter(|s| grown(s).contains_closed(p))
-            .count()
-    };
+    let grown: Vec<Cuboid> = solids.iter().map(|s| s.inflated(reach_m)).collect();
+    let depth = |p: &Point| grown.iter().filter(|g| g.contains_closed(p)).count();
     let mut most = 0;
-    for a in solids {
-        for b in solids {
-            for c in solids {
-                let p = crate::geometry::Point::new(grown(a).min.x, grown(b).min.y, grown(c).min.z);
-                most = most.max(depth(&p));
+    for a in &grown {
+        for b in &grown {
+            for c in &grown {
+                most = most.max(depth(&Point::new(a.min.x, b.min.y, c.min.z)));
             }
         }
     }
@@ -128,10 +124,8 @@ impl Windows {
             max_nodes: 1,
             ..Limits::default()
         };
+        // Each search holds its window's data already: it was built on it.
         for s in &mut sized {
-            s.bnb
-                .update_data(s.window.miqp())
-                .map_err(HorizonError::Solver)?;
             s.bnb
                 .solve_in(&mut pool, None, &FrozenClock, &first, &mut s.window);
         }
@@ -140,6 +134,7 @@ impl Windows {
             sized,
             pool,
             capacity,
+            sizes,
         })
     }
 
@@ -160,11 +155,9 @@ impl Windows {
     /// The smallest window with room for `obstacles` and `targets` (at most the capacity's;
     /// more are the window's to refuse), made the current one.
     pub fn fit(&mut self, obstacles: usize, targets: usize) -> &mut SizedWindow {
-        let sizes = obstacle_sizes(self.capacity.obstacles);
-        let size = sizes
-            .take_while(|&s| s < obstacles)
-            .count()
-            .min(obstacle_sizes(self.capacity.obstacles).count() - 1);
+        let size = obstacle_sizes(self.capacity.obstacles)
+            .position(|s| s >= obstacles)
+            .unwrap_or(self.sizes - 1);
         let t = targets.min(self.capacity.targets);
         self.current = size * (self.capacity.targets + 1) + t;
         &mut self.sized[self.current]
@@ -185,7 +178,6 @@ impl Windows {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geometry::Point;
     use proptest::prelude::*;
 
     /// Boxes with integer corners in `[0, 10]`, 1 to 4 m on a side.
