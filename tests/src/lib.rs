@@ -185,6 +185,15 @@ pub fn stop(child: &mut Child, signal: i32) {
     let _ = child.wait();
 }
 
+/// Asserts a flight's `link` (report.json) shows onboard's hold for a stale state, and the
+/// safe hold it flew then (the flight controller fell silent, over any link).
+pub fn assert_held_for_a_stale_state(link: &serde_json::Value) {
+    let reasons = link["hold_reasons_seen"].as_array().unwrap();
+    assert!(reasons.iter().any(|r| r == "StaleState"), "{link}");
+    let modes = link["modes_seen"].as_array().unwrap();
+    assert!(modes.iter().any(|m| m == "SafeHold"), "{link}");
+}
+
 /// Asserts the judge passed the flight and the paper's figures hold.
 pub fn assert_passed(run: &Output, report: &serde_json::Value) {
     let verdict = &report["verdict"];

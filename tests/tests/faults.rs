@@ -7,7 +7,9 @@ use std::time::{Duration, Instant};
 use planner_core::mission::Mission;
 use searchplan_link::contract::{UploadFrame, UploadReply};
 use searchplan_link::services::{open_services, upload_publisher};
-use searchplan_tests::{assert_passed, searching, stop, wait_for_status, Isolation, ROOT};
+use searchplan_tests::{
+    assert_held_for_a_stale_state, assert_passed, searching, stop, wait_for_status, Isolation, ROOT,
+};
 
 const SIDE: &str = "missions/paper-face-side.toml";
 
@@ -69,11 +71,8 @@ fn a_silent_flight_controller_gets_a_stale_state_hold_and_the_flight_resumes() {
     let iso = Isolation::new("pause");
     let (run, report) = iso.fly(SIDE, &["--pause-at", "5", "--pause-for", "1.5"]);
     let link = &report["link"];
-    let reasons = link["hold_reasons_seen"].as_array().unwrap();
-    assert!(reasons.iter().any(|r| r == "StaleState"), "{link}");
+    assert_held_for_a_stale_state(link);
     // After the pause the planner searched again.
-    let modes = link["modes_seen"].as_array().unwrap();
-    assert!(modes.iter().any(|m| m == "SafeHold"), "{link}");
     assert_passed(&run, &report);
 }
 

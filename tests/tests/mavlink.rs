@@ -4,7 +4,7 @@
 //! goal is held from must agree (within 2 steps, the target of issue 18), and so must the
 //! pictures. In real time, the autopilot must hear setpoints at 20 Hz or more.
 
-use searchplan_tests::{assert_passed, Isolation};
+use searchplan_tests::{assert_held_for_a_stale_state, assert_passed, Isolation};
 
 /// One flight at a time, as in `fly.rs`: a flight's rehearsal takes both cores.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -120,10 +120,7 @@ fn a_silent_mavlink_link_gets_a_stale_state_hold_and_the_flight_resumes() {
         &["--link", "mavlink", "--pause-at", "5", "--pause-for", "1.5"],
     );
     let link = &report["link"];
-    let reasons = link["hold_reasons_seen"].as_array().unwrap();
-    assert!(reasons.iter().any(|r| r == "StaleState"), "{link}");
-    let modes = link["modes_seen"].as_array().unwrap();
-    assert!(modes.iter().any(|m| m == "SafeHold"), "{link}");
+    assert_held_for_a_stale_state(link);
     assert_passed(&run, &report);
     assert_eq!(link["end"], "done", "{link}");
 }
