@@ -33,7 +33,9 @@ pub fn plan_flight(
 /// How the rolling horizon is run.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HorizonSettings {
-    /// Window steps and slots.
+    /// Window steps and target slots; the obstacle slots are the least a horizon builds
+    /// (it builds as many as the most solids a window of its mission can reach,
+    /// docs/design.md §4, Sized windows).
     pub window: WindowConfig,
     /// Branch-and-bound settings.
     pub bnb: BnbSettings,
