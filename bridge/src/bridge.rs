@@ -33,6 +33,7 @@ use searchplan_link::contract::{
     check_version, new_run_id, Setpoint, StateFlags, VehicleState, CONTRACT_VERSION,
 };
 use searchplan_link::services::{open_services, LinkConfig, Outlet, PortError, Services};
+use searchplan_link::signals;
 
 use crate::error::{BridgeError, Refusals};
 use crate::mapping::{self, Airframe, Fix};
@@ -191,7 +192,7 @@ impl Bridge {
 
     /// Runs until SIGINT or SIGTERM.
     pub fn run(&mut self) -> Result<(), BridgeError> {
-        while self.node.wait(Duration::ZERO).is_ok() {
+        while signals::wait(&self.node, Duration::ZERO).is_ok() {
             let messages = self.endpoint.receive(Duration::ZERO)?;
             let now = Instant::now();
             let idle = messages.is_empty();

@@ -69,6 +69,10 @@ fn parse_unit(text: &str) -> Result<f64, String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = searchplan_link::signals::install() {
+        eprintln!("searchplan-bridge: {e}");
+        return ExitCode::from(1);
+    }
     let link = LinkConfig {
         prefix: cli.prefix,
         root: cli.root,

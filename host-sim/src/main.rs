@@ -263,7 +263,12 @@ fn load(path: &PathBuf) -> Result<Mission, Exit> {
 
 fn main() -> ExitCode {
     // clap exits 2 on a refused command line itself.
-    run(Cli::parse()).into()
+    let cli = Cli::parse();
+    if let Err(e) = searchplan_link::signals::install() {
+        eprintln!("host-sim: {e}");
+        return Exit::CannotFly.into();
+    }
+    run(cli).into()
 }
 
 fn run(cli: Cli) -> Exit {

@@ -6,7 +6,9 @@
 //! - [`services`]: the services, opened in one place with one set of QoS settings, and the
 //!   errors of opening them (one per operation, each carrying iceoryx2's own error).
 //! - [`cleanup`]: dead nodes removed at start, and nothing left behind after a clean exit.
+//! - [`signals`]: SIGINT and SIGTERM kept even when they come while the ports are made.
 
 pub mod cleanup;
 pub mod contract;
 pub mod services;
+pub mod signals;

@@ -8,6 +8,10 @@ use onboard::runner::Runner;
 use planner_core::mission::Mission;
 
 fn main() -> ExitCode {
+    if let Err(e) = searchplan_link::signals::install() {
+        eprintln!("onboard: {e}");
+        return ExitCode::FAILURE;
+    }
     let settings = match Settings::try_from(Cli::parse()) {
         Ok(s) => s,
         Err(e) => {

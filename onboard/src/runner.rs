@@ -20,6 +20,7 @@ use searchplan_link::contract::{
 use searchplan_link::services::{
     open_services, Channel, NodeError, Outlet, PortError, ServiceError, Services,
 };
+use searchplan_link::signals;
 
 use crate::config::Settings;
 use crate::log::log;
@@ -28,8 +29,8 @@ use crate::pilot::Pilot;
 /// Why the loop ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stop {
-    /// SIGINT or SIGTERM (iceoryx2 reports a signal that interrupts its wait as an
-    /// interrupt, whichever it was).
+    /// SIGINT or SIGTERM, at any time since `searchplan_link::signals::install` (iceoryx2
+    /// reports a signal that interrupts its wait as an interrupt, whichever it was).
     Signal,
     /// [`Runner::stop_flag`] was set.
     Requested,
@@ -277,9 +278,9 @@ impl Runner {
             .attach_interval(self.settings.setpoint_interval)
             .map_err(attach_error("setpoint interval"))?;
 
-        // iceoryx2 installs its SIGINT/SIGTERM handlers when it first asks for a signal:
-        // ask now, so that from the line below on a signal stops the loop cleanly.
-        if self.node.wait(Duration::ZERO).is_err() {
+        // A signal since start (while the ports were made, say) is kept by `signals`; one
+        // from here on also ends the WaitSet's wait.
+        if signals::wait(&self.node, Duration::ZERO).is_err() {
             return Ok(Stop::Signal);
         }
         let pilot = &mut self.pilot;
@@ -295,7 +296,7 @@ impl Runner {
             statuses.send(status, "status");
         }
         let on_wake = |id: WaitSetAttachmentId<ipc::Service>| {
-            if stop.load(Ordering::Relaxed) {
+            if stop.load(Ordering::Relaxed) || signals::termination_requested() {
                 return CallbackProgression::Stop;
             }
             // The status goes out after each event's setpoint or reply: a flight controller in
@@ -341,6 +342,7 @@ impl Runner {
             .map_err(|source| RunError::Wait { source })?;
         Ok(match result {
             WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest => Stop::Signal,
+            _ if signals::termination_requested() => Stop::Signal,
             WaitSetRunResult::StopRequest | WaitSetRunResult::AllEventsHandled => Stop::Requested,
         })
     }

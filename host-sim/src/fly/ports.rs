@@ -17,6 +17,7 @@ use searchplan_link::contract::{PlannerStatus, Setpoint, UploadFrame, UploadRepl
 use searchplan_link::services::{
     open_services, upload_publisher, LinkConfig, Outlet, PortError, Services,
 };
+use searchplan_link::signals;
 
 use super::child::Onboard;
 use super::error::FlyError;
@@ -125,7 +126,7 @@ impl Ports {
                 return Err(FlyError::ExitedBeforeUp);
             }
             if started.elapsed() > STARTUP_WAIT
-                || self.node.wait(Duration::from_millis(10)).is_err()
+                || signals::wait(&self.node, Duration::from_millis(10)).is_err()
             {
                 return Err(FlyError::NotUp);
             }
@@ -172,7 +173,7 @@ impl Ports {
                         Err(FlyError::Rejected(r.text().to_string()))
                     };
                 }
-                if self.node.wait(Duration::from_millis(10)).is_err() {
+                if signals::wait(&self.node, Duration::from_millis(10)).is_err() {
                     return Err(FlyError::Interrupted);
                 }
             }

@@ -11,6 +11,7 @@ use planner_core::route::Route;
 use searchplan_link::contract::{
     new_run_id, HoldReason, PlannerMode, PlannerStatus, Setpoint, VehicleState, CONTRACT_VERSION,
 };
+use searchplan_link::signals;
 
 use super::autopilot::Autopilot;
 use super::child::Onboard;
@@ -363,7 +364,7 @@ impl<'a> Session<'a> {
         if t >= self.limit {
             return Some(EndReason::TimeLimit);
         }
-        if self.ports.node.wait(Duration::ZERO).is_err() {
+        if signals::wait(&self.ports.node, Duration::ZERO).is_err() {
             return Some(EndReason::Interrupted);
         }
         None
