@@ -59,6 +59,75 @@ pub fn bin(name: &str) -> PathBuf {
     dir.join(name)
 }
 
+/// The longest a test's flight may take, in wall time (the longest, a real-time flight on a
+/// loaded machine, takes a few minutes): a hang fails its test with what the process printed,
+/// rather than stalling the whole run.
+pub const FLIGHT_LIMIT: Duration = Duration::from_secs(900);
+
+/// Runs `command` to its end, as `Command::output`, for up to `limit`; past it, SIGTERM (so
+/// that host-sim stops its onboard), 10 s later SIGKILL, and a panic with what it printed.
+pub fn output_within(command: &mut Command, limit: Duration) -> Output {
+    use std::io::Read;
+    use std::sync::{Arc, Mutex};
+    let mut child = command
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the command starts");
+    // Read as it comes, so that a hung command's last lines can be shown.
+    let read = |pipe: Option<Box<dyn Read + Send>>| {
+        let bytes = Arc::new(Mutex::new(Vec::new()));
+        let sink = Arc::clone(&bytes);
+        let reader = std::thread::spawn(move || {
+            let Some(mut pipe) = pipe else { return };
+            let mut chunk = [0u8; 4096];
+            while let Ok(n @ 1..) = pipe.read(&mut chunk) {
+                sink.lock().unwrap().extend_from_slice(&chunk[..n]);
+            }
+        });
+        (bytes, reader)
+    };
+    let (stdout, stdout_reader) = read(child.stdout.take().map(|p| Box::new(p) as _));
+    let (stderr, stderr_reader) = read(child.stderr.take().map(|p| Box::new(p) as _));
+    let deadline = Instant::now() + limit;
+    let status = loop {
+        if let Some(status) = child.try_wait().expect("the command is waited for") {
+            break status;
+        }
+        if Instant::now() > deadline {
+            end(&mut child);
+            let text = String::from_utf8_lossy(&stderr.lock().unwrap()).into_owned();
+            let tail: Vec<&str> = text.lines().rev().take(60).collect();
+            panic!(
+                "{command:?} ran past {limit:?}; the last lines it printed:\n{}",
+                tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+            );
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let _ = (stdout_reader.join(), stderr_reader.join());
+    let take = |bytes: Arc<Mutex<Vec<u8>>>| std::mem::take(&mut *bytes.lock().unwrap());
+    Output {
+        status,
+        stdout: take(stdout),
+        stderr: take(stderr),
+    }
+}
+
+/// SIGTERM, then up to 10 s for `child` to end, then SIGKILL; reaps it.
+fn end(child: &mut Child) {
+    // SAFETY: kill(2) on the pid of a child we have not reaped.
+    unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while Instant::now() < deadline {
+        if let Ok(Some(_)) = child.try_wait() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    stop(child, libc::SIGKILL);
+}
+
 /// An isolated iceoryx2 prefix and root for one test; the root is removed on drop.
 pub struct Isolation {
     /// The prefix.
@@ -93,10 +162,7 @@ impl Isolation {
     /// Runs `host-sim fly MISSION ARGS` under this isolation; returns the output and the
     /// parsed report.json (`Null` when none was written).
     pub fn fly(&self, mission: &str, args: &[&str]) -> (Output, serde_json::Value) {
-        let run = self
-            .fly_command(mission, args)
-            .output()
-            .expect("host-sim runs");
+        let run = output_within(&mut self.fly_command(mission, args), FLIGHT_LIMIT);
         let report = std::fs::read_to_string(self.out.join("report.json"))
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok())

@@ -126,25 +126,65 @@ fn a_killed_onboard_is_cleaned_up_at_the_next_start_and_a_clean_flight_leaves_no
 #[test]
 fn an_onboard_killed_while_it_starts_leaves_no_service_stuck_in_creation() {
     let iso = Isolation::new("startkill");
-    // Onboards killed while they start, at delays that span a start (measured in release:
-    // from about 3 to 8 ms a service it was making is left stuck in creation, and every
-    // later open of it failed with `HangsInCreation`; docs/protocol.md). Each start removes
-    // what the one before left stuck, and the flight below must start and pass. (A node
-    // killed before its monitor is made is not removed: docs/protocol.md.)
+    let services = iso.root.join("services");
+    // Onboards killed the moment one of their services is seen being set up (a window of
+    // well under a millisecond at each service, so a kill at a fixed delay mostly misses
+    // it): each leaves that service stuck in creation, and every later open of it would
+    // fail with `HangsInCreation` (docs/protocol.md). Each start must remove what the one
+    // before left, come up, and the flight below must start and pass.
     let mut stuck = 0;
-    for delay_us in (0..16_000).step_by(250) {
+    for _ in 0..5 {
         let mut onboard = iso.onboard(&[]);
-        std::thread::sleep(Duration::from_micros(delay_us));
+        let deadline = Instant::now() + Duration::from_secs(30);
+        // First it removes what the one before left, then it makes its services.
+        for made in [false, true] {
+            while (in_creation(&services) > 0) != made {
+                assert!(Instant::now() < deadline, "onboard did not start in 30 s");
+                assert!(
+                    onboard.try_wait().unwrap().is_none(),
+                    "onboard exited at start"
+                );
+            }
+        }
         stop(&mut onboard, libc::SIGKILL);
-        stuck += in_creation(&iso.root.join("services"));
+        stuck += in_creation(&services);
     }
-    assert!(
-        stuck > 0,
-        "no kill left a service in creation: the sweep missed the start"
-    );
+    // A kill can land just after the service was finished; most do not.
+    assert!(stuck > 0, "no kill left a service in creation");
     let (run, report) = iso.fly(SIDE, &["--no-rehearsal"]);
     assert_passed(&run, &report);
-    assert_eq!(in_creation(&iso.root.join("services")), 0);
+    assert_eq!(in_creation(&services), 0);
+}
+
+#[test]
+fn an_onboard_sent_sigint_or_sigterm_while_it_makes_its_ports_stops_cleanly() {
+    // iceoryx2 clears its record of a signal before each segment it makes, so a signal that
+    // came while the ports were made was lost and onboard ran on (docs/protocol.md,
+    // "Stopping"). Sent the moment its first service appears, each must end it, cleanly.
+    let iso = Isolation::new("startsignal");
+    let services = iso.root.join("services");
+    for signal in [libc::SIGINT, libc::SIGTERM, libc::SIGINT, libc::SIGTERM] {
+        let mut onboard = iso.onboard(&[]);
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while std::fs::read_dir(&services).map_or(true, |mut d| d.next().is_none()) {
+            assert!(Instant::now() < deadline, "onboard made no service in 30 s");
+        }
+        // SAFETY: kill(2) on the pid of a child we have not reaped.
+        unsafe { libc::kill(onboard.id() as libc::pid_t, signal) };
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let status = loop {
+            if let Some(status) = onboard.try_wait().unwrap() {
+                break status;
+            }
+            if Instant::now() > deadline {
+                stop(&mut onboard, libc::SIGKILL);
+                panic!("onboard ran on for 10 s after signal {signal}");
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        assert!(status.success(), "signal {signal}: {status:?}");
+    }
+    assert_eq!(shared_memory_of(&iso.prefix), Vec::<String>::new());
 }
 
 /// The static configs in `services` of services being set up (iceoryx2 0.10 gives them the
