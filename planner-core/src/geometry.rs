@@ -278,41 +278,12 @@ impl Cuboid {
     /// Solids that do not overlap this cuboid are passed over; at most
     /// [`MAX_SOLIDS`](crate::limits::MAX_SOLIDS) are counted (a mission has no more).
     pub fn free_point(&self, solids: &[Cuboid]) -> Option<Point> {
-        const CUTS: usize = 2 + 2 * crate::limits::MAX_SOLIDS;
-        let overlapping: Vec<Cuboid, { crate::limits::MAX_SOLIDS }> = solids
+        let cells = crate::free_space::Cells::new(self, solids);
+        let found = cells
             .iter()
-            .filter(|s| self.intersection(s).is_some())
-            .take(crate::limits::MAX_SOLIDS)
-            .copied()
-            .collect();
-        // Per axis, the cell walls: this cuboid's ends and the solids' faces between them.
-        let mut cuts: [Vec<f64, CUTS>; 3] = Default::default();
-        for (i, axis) in cuts.iter_mut().enumerate() {
-            let inner = overlapping
-                .iter()
-                .flat_map(|s| [s.min[i], s.max[i]])
-                .filter(|&c| c > self.min[i] && c < self.max[i]);
-            for c in [self.min[i], self.max[i]].into_iter().chain(inner) {
-                // Cannot fail: two ends and two faces per solid counted.
-                let _ = axis.push(c);
-            }
-            axis.sort_unstable_by(f64::total_cmp);
-        }
-        // The middle of each cell of positive width.
-        let mids = |a: &Vec<f64, CUTS>| {
-            a.windows(2)
-                .filter(|w| w[1] > w[0])
-                .map(|w| (w[0] + w[1]) / 2.0)
-                .collect::<Vec<f64, CUTS>>()
-        };
-        let (xs, ys, zs) = (mids(&cuts[0]), mids(&cuts[1]), mids(&cuts[2]));
-        let (ys, zs) = (&ys, &zs);
-        xs.iter()
-            .flat_map(|&x| {
-                ys.iter()
-                    .flat_map(move |&y| zs.iter().map(move |&z| Point::new(x, y, z)))
-            })
-            .find(|p| overlapping.iter().all(|s| !s.contains(p)))
+            .map(|at| cells.centre(at))
+            .find(|p| solids.iter().all(|s| !s.contains(p)));
+        found
     }
 
     /// The point of the closed cuboid nearest to `p` (`p` itself inside).

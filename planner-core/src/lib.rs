@@ -13,6 +13,7 @@
 //! | eqs `camera_model`, `pd`, `conf` (sec 4.2) | [`camera`] |
 //! | 3D zone construction (sec 5.2.1) | [`zones`] |
 //! | line of sight from a zone region to its cell (not in the paper) | [`visibility`] |
+//! | where the vehicle can go: free space reachable from the start (not in the paper) | [`free_space`] |
 //! | mission specification (sec 5, 6.1) | [`mission`] |
 //! | reachable sets for presolve and big-M | [`reach`] |
 //! | watching the rolling horizon's progress, escalating, aborting | [`progress`] |
@@ -37,6 +38,7 @@
 
 pub mod camera;
 pub mod dynamics;
+pub mod free_space;
 pub mod geometry;
 pub mod limits;
 pub mod mission;

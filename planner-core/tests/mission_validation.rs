@@ -529,3 +529,89 @@ fn a_face_hidden_by_a_wall_is_refused_naming_object_face_and_cell() {
     ))
     .expect("a shed off to the side hides nothing");
 }
+
+/// `PAPER` with obstacles of one part each, `(name, min, max)`, before `[start]`.
+fn with_obstacles(parts: &[(&str, [f64; 3], [f64; 3])]) -> String {
+    let tables: String = parts
+        .iter()
+        .map(|(name, min, max)| {
+            format!("[[obstacles]]\nname = \"{name}\"\nparts = [{{ min = {min:?}, max = {max:?} }}]\n\n")
+        })
+        .collect();
+    edit(PAPER, "[start]", &format!("{tables}[start]"))
+}
+
+/// Four walls 2 m thick, from the ground to `heights` (west, east, south, north), around
+/// `[x0, x1] x [y0, y1]`.
+fn pen(x: [f64; 2], y: [f64; 2], heights: [f64; 4]) -> [(&'static str, [f64; 3], [f64; 3]); 4] {
+    let [w, e, s, n] = heights;
+    [
+        (
+            "west wall",
+            [x[0] - 2.0, y[0] - 2.0, 0.0],
+            [x[0], y[1] + 2.0, w],
+        ),
+        (
+            "east wall",
+            [x[1], y[0] - 2.0, 0.0],
+            [x[1] + 2.0, y[1] + 2.0, e],
+        ),
+        ("south wall", [x[0], y[0] - 2.0, 0.0], [x[1], y[0], s]),
+        ("north wall", [x[0], y[1], 0.0], [x[1], y[1] + 2.0, n]),
+    ]
+}
+
+#[test]
+fn a_goal_walled_off_from_the_start_is_refused_and_one_with_a_way_in_is_not() {
+    // The goal [250, 270] x [100, 120] in a pen whose walls reach the ceiling (100 m): free
+    // inside (the inflated walls stop 2 m short of it), and no way in.
+    let closed = with_obstacles(&pen([242.0, 278.0], [92.0, 128.0], [100.0; 4]));
+    assert_refused(
+        &closed,
+        &["goal: cannot be reached from the start: the obstacles and objects"],
+    );
+    // The east wall 80 m high: over it (inflated, 85.8 m) and under the ceiling less the
+    // vehicle's radius (99.5 m) is a way in.
+    Mission::from_toml_str(&with_obstacles(&pen(
+        [242.0, 278.0],
+        [92.0, 128.0],
+        [100.0, 80.0, 100.0, 100.0],
+    )))
+    .expect("the goal can be reached over the east wall");
+}
+
+#[test]
+fn a_building_fenced_off_from_the_start_is_refused_naming_a_cell_and_one_with_a_way_in_is_not() {
+    // A fence 35 m out from every face of the building, up to the ceiling: the regions that
+    // guarantee Q = 0.9 (zone 1, 17 to 24.5 m out) lie inside it, in full view of the faces,
+    // and the start (140, 310) and the goal outside.
+    let fence = |heights| pen([190.0, 320.0], [145.0, 275.0], heights);
+    assert_refused(
+        &with_obstacles(&fence([100.0; 4])),
+        &[
+            "objects[0] `building` faces[0]: cell (u 0, v 0) of the west face (counted along y \
+             and z from its lowest corner) is seen only from places the vehicle cannot reach \
+             from the start (zone 1,",
+        ],
+    );
+    // The north fence 70 m high: the vehicle flies over it.
+    Mission::from_toml_str(&with_obstacles(&fence([100.0, 100.0, 100.0, 70.0])))
+        .expect("the building can be reached over the north fence");
+}
+
+#[test]
+fn a_region_filled_by_an_inflated_post_is_refused_naming_the_post() {
+    // Found in a random scene and reduced to its one part: a post south of the south face
+    // (y = 180) that hides no cell, but that, inflated by the vehicle's radius and margin
+    // (5.83 m, to y = 160.0), fills the region in line of sight of cell (u 2, v 0) that
+    // zone 1 keeps for it.
+    let post = with_obstacle("post", [259.2, 139.3, 0.0], [272.3, 154.2, 63.7]);
+    assert_refused(
+        &post,
+        &[
+            "objects[0] `building` faces[2]: cell (u 2, v 0) of the south face (counted along x \
+             and z from its lowest corner) has its region in zone 1 inside `post` (inflated by \
+             the vehicle radius and safety margin)",
+        ],
+    );
+}

@@ -159,6 +159,53 @@ pub enum Problem {
         /// The first obstacle or object between the region and the cell.
         blocker: Name,
     },
+    /// No path through free space joins it to the start: the obstacles and objects
+    /// (inflated by the vehicle radius and margin), the world's sides and the ceiling close
+    /// it off (docs/design.md §14).
+    #[error(
+        "cannot be reached from the start: the obstacles and objects (inflated by the vehicle \
+         radius and safety margin), the world's sides and the ceiling close it off"
+    )]
+    Unreachable,
+    /// Reachability (docs/design.md §14): every zone that guarantees the object's `Q` has a
+    /// cell whose region the vehicle cannot reach from the start; this is the first such
+    /// cell of the nearest such zone.
+    #[error(
+        "cell (u {}, v {}) of the {} face (counted along {} and {} from its lowest corner) \
+         is seen only from places the vehicle cannot reach from the start (zone {zone}, and \
+         every other zone that guarantees the object's Q, is closed off by the obstacles \
+         and objects, the world's sides or the ceiling)",
+        cell.u, cell.v, face.name(), Along(face.plane_axes().0), Along(face.plane_axes().1)
+    )]
+    CellUnreachable {
+        /// The face the cell lies on.
+        face: FaceDir,
+        /// The cell, column `u` and row `v` on the face (`zones::FaceGrid`).
+        cell: CellIndex,
+        /// The nearest zone that guarantees `Q` with its regions cut off.
+        zone: u8,
+    },
+    /// Reachability (docs/design.md §14): in the nearest zone that guarantees the object's
+    /// `Q`, this cell's region lies wholly inside the obstacles and objects (inflated by the
+    /// vehicle radius and margin), `blocker` the first of them, and no zone that guarantees
+    /// `Q` has every region free and reachable.
+    #[error(
+        "cell (u {}, v {}) of the {} face (counted along {} and {} from its lowest corner) \
+         has its region in zone {zone} inside `{blocker}` (inflated by the vehicle radius \
+         and safety margin), and no zone that guarantees the object's Q has every region \
+         free and reachable from the start",
+        cell.u, cell.v, face.name(), Along(face.plane_axes().0), Along(face.plane_axes().1)
+    )]
+    CellRegionFilled {
+        /// The face the cell lies on.
+        face: FaceDir,
+        /// The cell, column `u` and row `v` on the face (`zones::FaceGrid`).
+        cell: CellIndex,
+        /// The nearest zone that guarantees `Q`.
+        zone: u8,
+        /// The first obstacle or object that meets the region.
+        blocker: Name,
+    },
     /// A fixed capacity is exceeded.
     #[error("more than {max} needed: the planner's capacity {limit} is {max}")]
     Capacity {

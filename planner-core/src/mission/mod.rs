@@ -31,6 +31,7 @@ pub use upload::UploadError;
 
 use crate::camera::Camera;
 use crate::dynamics::{Bounds3, Dynamics, State};
+use crate::free_space::Reach;
 use crate::geometry::{Compound, Cuboid, CuboidError, FaceDir, Point};
 use crate::limits::{MAX_FACES, MAX_HORIZON_STEPS, MAX_OBSTACLE_PARTS, MAX_SOLIDS, MAX_ZONES};
 use crate::zones::{quantised_specs, Zone, ZoneBuilder, ZoneError, ZoneIndex, ZoneSpec};
@@ -291,6 +292,22 @@ impl Mission {
             };
             return Err(MissionError::at("goal", problem));
         }
+        // Free, and reachable from the start through free space (docs/design.md §14).
+        let reach = Reach::from_start(&start.position_m, &envelope, &solids);
+        if !reach.reaches(&reachable) {
+            return Err(MissionError::at("goal", Problem::Unreachable));
+        }
+        for (i, object) in objects.iter().enumerate() {
+            let builder = ZoneBuilder {
+                object: &object.cuboid,
+                faces: &object.faces,
+                camera: &camera,
+                q: object.q,
+                envelope: &envelope,
+                solids: &sight,
+            };
+            check_reach(i, object, &builder, &zone_specs, &reach, (&solids, &names))?;
+        }
         let [earliest, latest] = s.goal.window_steps.unwrap_or([1, s.horizon_steps]);
         if earliest < 1 || earliest > latest || latest > s.horizon_steps {
             return Err(MissionError::at(
@@ -531,6 +548,68 @@ fn validate_object(
         faces: o.faces.clone(),
         q,
     })
+}
+
+/// Refuses object `i` unless one of its zones that guarantees its `Q` (with every cell in
+/// view) has every cell's region within `reach` of the start; names the first cell whose
+/// region is not, in the nearest such zone, and the solid that fills its region if one does
+/// (`inflated`: the inflated solids and their names).
+fn check_reach(
+    i: usize,
+    o: &ObjectOfInterest,
+    builder: &ZoneBuilder<'_>,
+    zone_specs: &[ZoneSpec],
+    reach: &Reach,
+    inflated: (&[Cuboid], &[Name]),
+) -> Result<(), MissionError> {
+    let mut first_cut_off = None;
+    for (k, spec) in zone_specs.iter().enumerate() {
+        let zone = builder
+            .zone(ZoneIndex(k as u8), spec)
+            .map_err(|e| zone_error(format_args!("objects[{i}]"), e))?;
+        if !zone.meets_q {
+            continue;
+        }
+        let cut_off = zone
+            .cubes
+            .iter()
+            .find(|c| !c.interior.is_some_and(|r| reach.reaches(&r)));
+        match cut_off {
+            None => return Ok(()),
+            Some(c) => {
+                first_cut_off.get_or_insert((k, *c));
+            }
+        }
+    }
+    // `check_zones` ran first: some zone meets Q, so one was cut off.
+    let Some((k, c)) = first_cut_off else {
+        return Ok(());
+    };
+    let face_index = o.faces.iter().position(|&f| f == c.face).unwrap_or(0);
+    let zone = u8::try_from(k + 1).unwrap_or(u8::MAX);
+    // A region with no free point is filled by solids; name the one that meets it first.
+    let (solids, names) = inflated;
+    let filled_by = c
+        .interior
+        .filter(|r| r.free_point(solids).is_none())
+        .and_then(|r| solids.iter().position(|s| s.intersection(&r).is_some()));
+    let problem = match filled_by {
+        Some(b) => Problem::CellRegionFilled {
+            face: c.face,
+            cell: c.cell,
+            zone,
+            blocker: names.get(b).cloned().unwrap_or_default(),
+        },
+        None => Problem::CellUnreachable {
+            face: c.face,
+            cell: c.cell,
+            zone,
+        },
+    };
+    Err(MissionError::at(
+        format_args!("objects[{i}] `{}` faces[{face_index}]", o.name),
+        problem,
+    ))
 }
 
 /// Refuses object `i` unless one of its zones guarantees its `Q` over all its faces with
