@@ -51,25 +51,28 @@ fn a_goal_inside_the_building_is_refused_by_every_command() {
 }
 
 #[test]
-fn an_object_whose_zones_are_walled_in_cannot_be_flown() {
+fn an_object_whose_zones_are_walled_in_is_refused_by_every_command() {
     // A safety margin of 25 m: the building inflated by it (25.5 m with the radius) holds
     // every region of zone 1 (at most 24.5 m from the faces, the only zone with p_d >= 0.9),
     // in view of its cells but where the vehicle may not be; the start and the goal are
-    // outside. Accepted at load, no route: `plan` and `fly` end before any flight. (A solid
-    // around the regions, the other way to wall them in, now hides the cells from them and
-    // is refused at load, docs/design.md §12.)
+    // outside. Refused at load (docs/design.md §14); it used to be accepted and then end
+    // `plan` and `fly` with "no route" (exit 3).
     let path = mission("walled", "safety_margin_m = 5.33", "safety_margin_m = 25.0");
     let file = path.to_str().unwrap();
     let out = std::env::temp_dir().join(format!("host-sim-exit-out2-{}", std::process::id()));
     let out = out.to_str().unwrap();
-    for command in ["plan", "fly"] {
+    for command in ["zones", "plan", "fly"] {
+        let args: &[&str] = match command {
+            "zones" => &["zones", file],
+            _ => &[command, file, "--out", out],
+        };
         assert_exit(
-            &host_sim(&[command, file, "--out", out]),
-            3,
-            "objects[0] `building`: no zone that guarantees its Q",
+            &host_sim(args),
+            2,
+            "objects[0] `building` faces[0]: cell (u 0, v 0) of the west face (counted along y \
+             and z from its lowest corner) has its region in zone 1 inside `building`",
         );
     }
-    assert_eq!(host_sim(&["zones", file]).status.code(), Some(0));
     std::fs::remove_dir_all(path.parent().unwrap()).unwrap();
 }
 

@@ -560,8 +560,11 @@ fn exact_coverage_agrees_with_a_fine_raster() {
 }
 
 /// `MISSION` at Q = 0.5 (p_d >= 0.5 up to 54.5 m, eq `pd`) with the obstacle `wall` of one
-/// part `[min, max]`. A wall at y in [150, 152] (28 to 30 m from the south face) hides the face
-/// from zone 2 but not from zone 1's regions (y in [153, 163]), so the mission loads.
+/// part `[min, max]`. A wall at y in [140, 142] (38 to 40 m from the south face) hides the face
+/// from zone 2 but not from zone 1's regions (y in [153, 163]), and inflated by the vehicle's
+/// radius and margin (to y = 147.8) it leaves them free, so the mission loads. (At 28 to 30 m
+/// out, inflated, it would fill the part of zone 1's regions that serves, and the mission is
+/// refused: docs/design.md §14.)
 fn walled(min: [f64; 3], max: [f64; 3]) -> Mission {
     let text = MISSION.replacen("q = 0.9", "q = 0.5", 1).replacen(
         "[start]",
@@ -606,11 +609,11 @@ fn pictures_taken_through_a_wall_count_nothing() {
     // Nine shots from 45 m (behind the wall): p_d(45) = 1 - 28/75 = 0.63 >= 0.5 and
     // r(45) = 52 m, so in the open they search the whole face.
     let shots = grid(45.0, &[]);
-    let open = walled([100.0, 150.0, 0.0], [101.0, 152.0, 1.0]);
+    let open = walled([100.0, 140.0, 0.0], [101.0, 142.0, 1.0]);
     let f = judge(&open, &Trajectory::new(shots.clone())).objects[0].faces[0].clone();
     assert!(f.searched && f.shots_used == 9, "{f:?}");
     // A wall wider and taller than the face between them: nothing is seen.
-    let wall = walled([200.0, 150.0, 0.0], [310.0, 152.0, 100.0]);
+    let wall = walled([200.0, 140.0, 0.0], [310.0, 142.0, 100.0]);
     let f = judge(&wall, &Trajectory::new(shots.clone())).objects[0].faces[0].clone();
     assert_eq!(f.covered_fraction, 0.0, "{f:?}");
     assert_eq!(f.shots_used, 0);
@@ -625,7 +628,7 @@ fn pictures_taken_through_a_wall_count_nothing() {
 fn a_wall_hiding_part_of_the_face_hides_what_rays_say() {
     // A wall before the west half of the face (x <= 255) and below z = 40: from 45 m, the
     // face is seen where rays pass beside or above it.
-    let wall = walled([200.0, 150.0, 0.0], [255.0, 152.0, 40.0]);
+    let wall = walled([200.0, 140.0, 0.0], [255.0, 142.0, 40.0]);
     let shots = grid(45.0, &[]);
     let f = judge(&wall, &Trajectory::new(shots.clone())).objects[0].faces[0].clone();
     let rays = seen_by_rays(&wall, &shots);
