@@ -17,7 +17,7 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// The version of this contract; bumped on any change to a type below.
-pub const CONTRACT_VERSION: u16 = 5;
+pub const CONTRACT_VERSION: u16 = 6;
 
 /// A message from a peer built on another contract version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -316,6 +316,14 @@ pub struct PlannerStatus {
     /// 1 when the last period planned from the plan's own state (the vehicle tracked it
     /// within the bound), 0 when from the measured state.
     pub planned_from_plan: u8,
+    /// 1 when the last period's window was refused before its solve (contract v6).
+    pub window_error: u8,
+    /// Solids (inflated obstacle parts and objects) in the last period's window: every one
+    /// its reach meets (contract v6).
+    pub solids_in_window: u16,
+    /// Solids in the last period's reach that its window could not hold (contract v6; the
+    /// windows are sized from the mission, so this stays 0: docs/design.md §4).
+    pub solids_left_out: u16,
     /// The route's estimate of the time still needed, seconds.
     pub time_to_go_s: f64,
     /// Distance between the measured position and the plan's at the last period, metres.

@@ -2,6 +2,7 @@
 //! passes the judge, flown with the flight plan the ground rehearsed for it, no later than
 //! the rehearsal said it would be (docs/design.md §7).
 
+use planner_core::mission::Mission;
 use searchplan_tests::{assert_passed, Isolation, ROOT};
 
 /// How much later than its rehearsal on the nominal model a flight may hold the goal: the
@@ -24,6 +25,19 @@ fn flies_as_rehearsed(name: &str) {
     assert_eq!(link["end"], "done", "{link}");
     assert_eq!(link["lock_step_timeouts"], 0, "{link}");
     assert!(report["planning"]["windows"].as_u64().unwrap() > 0);
+    // onboard's status carries each window's solids (contract v6): never one left out, at
+    // least the searched object near it, at most every solid of the mission.
+    let planning = &report["planning"];
+    assert_eq!(planning["fallbacks"]["solids_left_out"], 0, "{planning}");
+    let most = planning["most_solids_in_window"].as_u64().expect("solids");
+    let mission = Mission::load(format!("{ROOT}/missions/{name}.toml")).unwrap();
+    let solids = mission.objects.len()
+        + mission
+            .obstacles
+            .iter()
+            .map(|o| o.shape.parts.len())
+            .sum::<usize>();
+    assert!(most >= 1 && most as usize <= solids, "{most} of {solids}");
     for figure in ["trajectory.csv", "scene-top.svg", "position.svg"] {
         assert!(iso.out.join(figure).is_file(), "{figure}");
     }

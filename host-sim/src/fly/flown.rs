@@ -46,9 +46,9 @@ impl FlownFlight {
                 source,
                 solve_ms: s.last_solve_ms,
                 nodes: s.nodes,
-                window_error: None,
-                solids_left_out: None,
-                solids: None,
+                window_error: Some(s.window_error == 1),
+                solids_left_out: Some(usize::from(s.solids_left_out)),
+                solids: Some(usize::from(s.solids_in_window)),
             });
         }
         let misses = self.statuses.iter().map(|s| s.deadline_misses).max();

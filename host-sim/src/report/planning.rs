@@ -15,7 +15,8 @@ pub struct Planning {
     pub nodes: Quantiles,
     /// Periods whose input did not come from a window solved to its gap.
     pub fallbacks: Fallbacks,
-    /// The most solids any window held (every one in its reach); unknown for `fly`.
+    /// The most solids any window held (every one in its reach); for `fly`, over the
+    /// periods whose status host-sim received.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub most_solids_in_window: Option<usize>,
     /// Periods whose solve overran the budget by more than one QP solve, as onboard counts
@@ -34,11 +35,11 @@ pub struct PeriodFigures {
     pub solve_ms: f64,
     /// Branch-and-bound nodes.
     pub nodes: u64,
-    /// The window was refused before the solve (unknown to onboard's status).
+    /// The window was refused before the solve.
     pub window_error: Option<bool>,
-    /// Solids in reach left out of the window (unknown to onboard's status).
+    /// Solids in reach left out of the window.
     pub solids_left_out: Option<usize>,
-    /// Solids in the window (unknown to onboard's status).
+    /// Solids in the window.
     pub solids: Option<usize>,
 }
 

@@ -668,6 +668,11 @@ impl Pilot {
                 Escalation::Aborted => 3,
             },
             planned_from_plan: u8::from(period.is_some_and(|p| p.from_plan)),
+            window_error: u8::from(report.is_some_and(|r| r.window_error)),
+            solids_in_window: report
+                .map_or(0, |r| u16::try_from(r.solids_in_window).unwrap_or(u16::MAX)),
+            solids_left_out: report
+                .map_or(0, |r| u16::try_from(r.solids_left_out).unwrap_or(u16::MAX)),
             time_to_go_s: report.map_or(f64::INFINITY, |r| r.time_to_go_s),
             tracking_error_m: period.map_or(0.0, Period::tracking_error_m),
         }
