@@ -23,7 +23,12 @@ fn flies_as_rehearsed(name: &str) {
     let link = &report["link"];
     assert_eq!(link["lock_step"], true);
     assert_eq!(link["end"], "done", "{link}");
-    assert_eq!(link["lock_step_timeouts"], 0, "{link}");
+    let log = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(
+        link["lock_step_timeouts"], 0,
+        "{link}\nonboard's and host-sim's log:\n{}",
+        log
+    );
     assert!(report["planning"]["windows"].as_u64().unwrap() > 0);
     // onboard's status carries each window's solids (contract v6): never one left out, at
     // least the searched object near it, at most every solid of the mission.
@@ -89,6 +94,7 @@ missions! {
     paper_weights_energy => "paper-weights-energy",
     paper_weights_time => "paper-weights-time",
     own_compound_obstacle => "own-compound-obstacle",
+    own_fenced_yard => "own-fenced-yard",
     own_light_quad => "own-light-quad",
     own_long_block => "own-long-block",
     own_moving_start => "own-moving-start",

@@ -116,6 +116,7 @@ impl<'a> Session<'a> {
                 setpoints_refused: 0,
                 setpoints_other_run: 0,
                 lock_step_timeouts: 0,
+                lock_step_timeouts_at_s: Vec::new(),
                 statuses: 0,
                 hold_reasons_seen: Vec::new(),
                 modes_seen: Vec::new(),
@@ -285,6 +286,9 @@ impl<'a> Session<'a> {
                     self.round_trips.push(sent.elapsed().as_secs_f64() * 1e3);
                 } else {
                     self.link.lock_step_timeouts += 1;
+                    if self.link.lock_step_timeouts_at_s.len() < 8 {
+                        self.link.lock_step_timeouts_at_s.push(t);
+                    }
                     self.silent = true;
                 }
             }

@@ -53,6 +53,8 @@ pub struct LinkFigures {
     pub setpoints_other_run: u64,
     /// States whose answer did not come within the lock-step wait.
     pub lock_step_timeouts: u64,
+    /// The FC times of the first of them (up to 8), seconds: where to look in onboard's log.
+    pub lock_step_timeouts_at_s: Vec<f64>,
     /// Statuses received.
     pub statuses: u64,
     /// Hold reasons seen in statuses (names), in order of first appearance.
