@@ -214,14 +214,7 @@ impl Mission {
             let _ = sight_names.push(name.clone());
         }
         for (i, object) in objects.iter().enumerate() {
-            let builder = ZoneBuilder {
-                object: &object.cuboid,
-                faces: &object.faces,
-                camera: &camera,
-                q: object.q,
-                envelope: &envelope,
-                solids: &sight,
-            };
+            let builder = zone_builder(object, &camera, &envelope, &sight);
             check_zones(i, object, &builder, &zone_specs, &sight_names)?;
         }
 
@@ -298,14 +291,7 @@ impl Mission {
             return Err(MissionError::at("goal", Problem::Unreachable));
         }
         for (i, object) in objects.iter().enumerate() {
-            let builder = ZoneBuilder {
-                object: &object.cuboid,
-                faces: &object.faces,
-                camera: &camera,
-                q: object.q,
-                envelope: &envelope,
-                solids: &sight,
-            };
+            let builder = zone_builder(object, &camera, &envelope, &sight);
             check_reach(i, object, &builder, &zone_specs, &reach, (&solids, &names))?;
         }
         let [earliest, latest] = s.goal.window_steps.unwrap_or([1, s.horizon_steps]);
@@ -379,14 +365,7 @@ impl Mission {
 
     /// What the zones around `object` are built from.
     pub fn zone_builder<'a>(&'a self, object: &'a ObjectOfInterest) -> ZoneBuilder<'a> {
-        ZoneBuilder {
-            object: &object.cuboid,
-            faces: &object.faces,
-            camera: &self.camera,
-            q: object.q,
-            envelope: &self.envelope,
-            solids: &self.sight,
-        }
+        zone_builder(object, &self.camera, &self.envelope, &self.sight)
     }
 
     /// Every obstacle part, then every object of interest, not inflated: what can hide a
@@ -417,6 +396,24 @@ impl Mission {
         named_solids(&self.obstacles, &self.objects)
             .map(|(_, c)| c.inflated(clearance))
             .collect()
+    }
+}
+
+/// What the zones around `object` are built from: the camera, the envelope and what can
+/// hide a cell (`sight`, every solid raw).
+fn zone_builder<'a>(
+    object: &'a ObjectOfInterest,
+    camera: &'a Camera,
+    envelope: &'a Cuboid,
+    sight: &'a [Cuboid],
+) -> ZoneBuilder<'a> {
+    ZoneBuilder {
+        object: &object.cuboid,
+        faces: &object.faces,
+        camera,
+        q: object.q,
+        envelope,
+        solids: sight,
     }
 }
 
