@@ -101,12 +101,13 @@ impl Ports {
     }
 
     /// Waits up to [`STARTUP_WAIT`] for onboard to come up: its state subscriber and
-    /// setpoint publisher, and its first status, which it sends once its loop runs. Its
-    /// state listener is made after its subscriber: a state sent in between was received but
-    /// its notification lost, so nothing woke onboard for it, and in lock-step the flight
-    /// controller waited [`LOCK_STEP_WAIT`](super::LOCK_STEP_WAIT) for an answer that came
-    /// only with the next state (one lock-step timeout, at t = 0, in about one flight in
-    /// seven on a loaded machine).
+    /// listener, and its setpoint publisher. The listener is made after the subscriber, and
+    /// a state sent in between was received but its notification lost: nothing woke onboard
+    /// for it, and in lock-step the flight controller waited
+    /// [`LOCK_STEP_WAIT`](super::LOCK_STEP_WAIT) for an answer that came only with the next
+    /// state (one lock-step timeout, at t = 0, in about one flight in seven on a loaded
+    /// machine). A notification sent once the listener exists waits in it until onboard's
+    /// loop runs.
     pub(super) fn await_onboard(&self, onboard: &mut Onboard) -> Result<(), FlyError> {
         let started = Instant::now();
         loop {
@@ -124,8 +125,13 @@ impl Ports {
                     .dynamic_config()
                     .number_of_publishers()
                     > 0
-                // Not taken: the flight's report counts it.
-                && self.status_sub.has_samples().unwrap_or(false);
+                && self
+                    .services
+                    .state
+                    .event
+                    .dynamic_config()
+                    .number_of_listeners()
+                    > 0;
             if up {
                 return Ok(());
             }
