@@ -99,6 +99,13 @@ impl Cells {
         (c.min + c.max) / 2.0
     }
 
+    /// True when no one of `solids` covers the cell at `at` (the cells are cut at their
+    /// faces, so its middle tells).
+    pub fn is_free(&self, at: [usize; 3], solids: &[Cuboid]) -> bool {
+        let centre = self.centre(at);
+        solids.iter().all(|s| !s.contains(&centre))
+    }
+
     /// Every cell, by `[i, j, k]`, `k` fastest.
     pub fn iter(&self) -> impl Iterator<Item = [usize; 3]> + '_ {
         let [nx, ny, nz] = self.dims();
@@ -164,11 +171,8 @@ impl Reach {
     pub fn from_start(start: &Point, envelope: &Cuboid, solids: &[Cuboid]) -> Self {
         let cells = Cells::new(envelope, solids);
         let mut free = Bits([0; WORDS]);
-        for at in cells.iter() {
-            let centre = cells.centre(at);
-            if solids.iter().all(|s| !s.contains(&centre)) {
-                free.set(cells.index(at));
-            }
+        for at in cells.iter().filter(|&at| cells.is_free(at, solids)) {
+            free.set(cells.index(at));
         }
         let mut reached = Bits([0; WORDS]);
         let here = Cuboid {

@@ -279,11 +279,8 @@ impl Cuboid {
     /// [`MAX_SOLIDS`](crate::limits::MAX_SOLIDS) are counted (a mission has no more).
     pub fn free_point(&self, solids: &[Cuboid]) -> Option<Point> {
         let cells = crate::free_space::Cells::new(self, solids);
-        let found = cells
-            .iter()
-            .map(|at| cells.centre(at))
-            .find(|p| solids.iter().all(|s| !s.contains(p)));
-        found
+        let free = cells.iter().find(|&at| cells.is_free(at, solids));
+        free.map(|at| cells.centre(at))
     }
 
     /// The point of the closed cuboid nearest to `p` (`p` itself inside).
