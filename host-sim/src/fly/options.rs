@@ -10,9 +10,11 @@ use crate::disturbance::Disturbances;
 /// States per second of FC time.
 pub const STATE_RATE_HZ: f64 = 50.0;
 /// How long the FC waits, in lock-step, for the setpoint answering a state (wall time).
-/// Three seconds: beside a CI run on 2 cores, one answer in about three flights of
-/// `tests/tests/fly.rs` came later than one second (onboard syncs its journal to disk at a
-/// flight's start); with one second those flights counted onboard silent.
+/// Three seconds, raised from one when lock-step timeouts in `tests/tests/fly.rs` were taken
+/// for slow answers (a journal sync was suspected). The cause was a first state sent before
+/// onboard's state listener existed, whose answer came only with the next state
+/// (`Ports::await_onboard` in `ports.rs` now waits for the listener);
+/// answers came within 240 ms in the flights measured since (docs/results.md, stop 17).
 pub const LOCK_STEP_WAIT: Duration = Duration::from_secs(3);
 /// How long the failsafe holds after the child died before the flight ends, FC seconds.
 pub const DEAD_PLANNER_HOLD_S: f64 = 2.0;
