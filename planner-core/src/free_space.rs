@@ -10,8 +10,11 @@
 //! space if and only if it meets a reached cell. Cells that touch only along an edge or at a
 //! corner are not joined: the gap between them has no width.
 //!
-//! Memory is fixed: at most `2 + 2 MAX_SOLIDS` walls per axis, so at most 73³ cells, one bit
-//! each for free and reached (about 95 kB, on the stack while a mission is validated).
+//! Memory: one bit per cell for free and one for reached, held only while a mission is
+//! validated ([`Reach::with`]). There are at most `2 + 2 MAX_SOLIDS` walls per axis, so at
+//! most 161³ cells (1 MB of bits) for the largest scene; a city block of 40 buildings cut
+//! at a handful of heights has a few hundred thousand. With `std` the bits are allocated for
+//! the grid at hand; without it they are on the stack, for at most [`STACK_CELLS`].
 
 use heapless::Vec;
 
@@ -20,10 +23,18 @@ use crate::limits::MAX_SOLIDS;
 
 /// Cell walls per axis: a box's two ends and two faces per solid.
 const WALLS: usize = 2 + 2 * MAX_SOLIDS;
-/// The most cells a grid can have.
-const MAX_CELLS: usize = (WALLS - 1) * (WALLS - 1) * (WALLS - 1);
-/// Words of one bit per cell.
-const WORDS: usize = MAX_CELLS.div_ceil(64);
+/// Cells a build without `std` can flood: 73³, the grid of 36 solids, about 95 kB of bits on
+/// the stack. A mission whose grid has more is refused there ([`TooManyCells`]).
+pub const STACK_CELLS: usize = 73 * 73 * 73;
+
+/// The cell grid of a scene is larger than the scratch space the build has for it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TooManyCells {
+    /// The cells of the grid.
+    pub cells: usize,
+    /// The most the build floods.
+    pub max: usize,
+}
 
 /// A box cut into cells by the faces of the solids that overlap it.
 #[derive(Debug, Clone)]
@@ -145,11 +156,10 @@ impl Cells {
     }
 }
 
-/// A fixed set of cells, one bit each.
-#[derive(Clone)]
-struct Bits([u64; WORDS]);
+/// A set of cells, one bit each, in scratch space.
+struct Bits<'s>(&'s mut [u64]);
 
-impl Bits {
+impl Bits<'_> {
     fn get(&self, i: usize) -> bool {
         self.0[i / 64] >> (i % 64) & 1 == 1
     }
@@ -160,21 +170,50 @@ impl Bits {
 
 /// The part of the flight envelope the vehicle's centre can reach from its start, around
 /// the inflated solids (O_1, O_2).
-pub struct Reach {
+pub struct Reach<'s> {
     cells: Cells,
-    reached: Bits,
+    reached: Bits<'s>,
 }
 
-impl Reach {
+impl Reach<'_> {
     /// Floods the free cells of `envelope` outside `solids` (inflated, their boundaries free)
-    /// from every free cell whose closed box holds `start`.
-    pub fn from_start(start: &Point, envelope: &Cuboid, solids: &[Cuboid]) -> Self {
+    /// from every free cell whose closed box holds `start`, and hands the reach to `then`.
+    /// The bits live only for the call: allocated for the grid with `std`, on the stack
+    /// without (at most [`STACK_CELLS`]).
+    pub fn with<R>(
+        start: &Point,
+        envelope: &Cuboid,
+        solids: &[Cuboid],
+        then: impl FnOnce(&Reach<'_>) -> R,
+    ) -> Result<R, TooManyCells> {
         let cells = Cells::new(envelope, solids);
-        let mut free = Bits([0; WORDS]);
+        let words = cells.len().div_ceil(64);
+        #[cfg(feature = "std")]
+        let mut scratch = std::vec![0u64; 2 * words];
+        #[cfg(not(feature = "std"))]
+        let mut scratch = [0u64; 2 * STACK_CELLS.div_ceil(64)];
+        let max = scratch.len() / 2 * 64;
+        let Some(scratch) = scratch.get_mut(..2 * words) else {
+            return Err(TooManyCells {
+                cells: cells.len(),
+                max,
+            });
+        };
+        let (free, reached) = scratch.split_at_mut(words);
+        let reach = Reach::flood(cells, start, solids, Bits(free), Bits(reached));
+        Ok(then(&reach))
+    }
+
+    fn flood<'s>(
+        cells: Cells,
+        start: &Point,
+        solids: &[Cuboid],
+        mut free: Bits<'_>,
+        mut reached: Bits<'s>,
+    ) -> Reach<'s> {
         for at in cells.iter().filter(|&at| cells.is_free(at, solids)) {
             free.set(cells.index(at));
         }
-        let mut reached = Bits([0; WORDS]);
         let here = Cuboid {
             min: *start,
             max: *start,
@@ -206,7 +245,7 @@ impl Reach {
                 }
             }
         }
-        Self { cells, reached }
+        Reach { cells, reached }
     }
 
     /// True when `region` holds a reachable point: it meets a reached cell with positive
@@ -280,18 +319,24 @@ mod tests {
         ];
         let inside = cuboid([9.0, 9.0, 2.0], [11.0, 11.0, 4.0]);
         let start = Point::new(1.0, 1.0, 1.0);
-        assert!(!Reach::from_start(&start, &envelope, &ring).reaches(&inside));
+        let reaches = |from: &Point, solids: &[Cuboid], region: &Cuboid| {
+            Reach::with(from, &envelope, solids, |r| r.reaches(region)).unwrap()
+        };
+        assert!(!reaches(&start, &ring, &inside));
         // Lower the east wall by a metre: over it, a way in.
         ring[3].max.z = 9.0;
-        assert!(Reach::from_start(&start, &envelope, &ring).reaches(&inside));
+        assert!(reaches(&start, &ring, &inside));
         // Walls that touch only along an edge leave no gap.
         let edge = [
             cuboid([0.0, 0.0, 0.0], [10.0, 10.0, 10.0]),
             cuboid([10.0, 10.0, 0.0], [20.0, 20.0, 10.0]),
         ];
         let a = Point::new(15.0, 5.0, 5.0);
-        assert!(!Reach::from_start(&a, &envelope, &edge)
-            .reaches(&cuboid([1.0, 15.0, 1.0], [2.0, 16.0, 2.0])));
+        assert!(!reaches(
+            &a,
+            &edge,
+            &cuboid([1.0, 15.0, 1.0], [2.0, 16.0, 2.0])
+        ));
     }
 
     #[test]
@@ -306,8 +351,9 @@ mod tests {
                 cuboid([x, y0, 0.0], [x + 1.0, y1, 3.0])
             })
             .collect();
-        let reach = Reach::from_start(&Point::new(1.0, 1.0, 1.0), &envelope, &walls);
-        assert!(reach.reaches(&cuboid([29.0, 1.0, 1.0], [29.5, 2.0, 2.0])));
+        let end = cuboid([29.0, 1.0, 1.0], [29.5, 2.0, 2.0]);
+        let start = Point::new(1.0, 1.0, 1.0);
+        assert!(Reach::with(&start, &envelope, &walls, |r| r.reaches(&end)).unwrap());
     }
 
     #[test]
@@ -355,22 +401,24 @@ mod tests {
                     !voxels[v] && solids.iter().all(|s| !s.contains(&Point::from(c)))
                 })
                 .count();
-            let reach = Reach::from_start(&Point::from(centre), &envelope, &solids);
-            for i in 0..n {
-                for j in 0..n {
-                    for k in 0..n {
-                        let voxel = cuboid(
-                            [i as f64, j as f64, k as f64],
-                            [i as f64 + 1.0, j as f64 + 1.0, k as f64 + 1.0],
-                        );
-                        assert_eq!(
-                            reach.reaches(&voxel),
-                            voxels[(i * n + j) * n + k],
-                            "voxel {i} {j} {k} of {solids:?} from {start:?}"
-                        );
+            Reach::with(&Point::from(centre), &envelope, &solids, |reach| {
+                for i in 0..n {
+                    for j in 0..n {
+                        for k in 0..n {
+                            let voxel = cuboid(
+                                [i as f64, j as f64, k as f64],
+                                [i as f64 + 1.0, j as f64 + 1.0, k as f64 + 1.0],
+                            );
+                            assert_eq!(
+                                reach.reaches(&voxel),
+                                voxels[(i * n + j) * n + k],
+                                "voxel {i} {j} {k} of {solids:?} from {start:?}"
+                            );
+                        }
                     }
                 }
-            }
+            })
+            .unwrap();
         }
         assert!(
             cut_off > 100,

@@ -4,14 +4,18 @@
 //! memory a mission needs is known at compile time. A mission that needs more than one of
 //! these is refused with an error naming the limit; nothing is ever truncated.
 
-/// Objects of interest in one mission.
-pub const MAX_OBJECTS: usize = 4;
-/// Obstacles in one mission (each a compound object of up to [`MAX_OBSTACLE_PARTS`] cuboids).
-pub const MAX_OBSTACLES: usize = 8;
+/// Objects of interest in one mission: a city block with a few buildings searched among
+/// many (docs/design.md §15).
+pub const MAX_OBJECTS: usize = 16;
+/// Obstacles in one mission (each a compound object of up to [`MAX_OBSTACLE_PARTS`] cuboids,
+/// [`MAX_OBSTACLE_BOXES`] in all).
+pub const MAX_OBSTACLES: usize = 64;
 /// Cuboids that make one compound obstacle.
 pub const MAX_OBSTACLE_PARTS: usize = 4;
+/// Cuboids of all the obstacles of one mission together, compound parts included.
+pub const MAX_OBSTACLE_BOXES: usize = 64;
 /// Solid cuboids in one mission: every obstacle part and every object of interest.
-pub const MAX_SOLIDS: usize = MAX_OBSTACLES * MAX_OBSTACLE_PARTS + MAX_OBJECTS;
+pub const MAX_SOLIDS: usize = MAX_OBSTACLE_BOXES + MAX_OBJECTS;
 /// Faces searched on one object (a cuboid has six).
 pub const MAX_FACES: usize = 6;
 /// Zones built around one object (the paper's evaluation uses three).
@@ -32,5 +36,6 @@ pub const MAX_MISSION_FILE_BYTES: usize = 1 << 20;
 /// Characters of a mission file's parse error as displayed (the error itself, its
 /// `source()`, keeps the whole text).
 pub const MAX_PARSE_MESSAGE_CHARS: usize = 2000;
-/// Bytes of a postcard-encoded mission upload.
-pub const MAX_MISSION_BYTES: usize = 4096;
+/// Bytes of a postcard-encoded mission upload: a mission at every capacity above, with
+/// names of [`MAX_NAME_BYTES`], encodes into 7.2 kB (`tests/mission_upload.rs`).
+pub const MAX_MISSION_BYTES: usize = 16384;

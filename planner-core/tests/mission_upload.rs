@@ -64,3 +64,66 @@ fn malformed_uploads_are_refused_with_a_reason() {
     let mut tiny = [0u8; 8];
     assert!(mission.encode(&mut tiny).is_err());
 }
+
+#[test]
+fn a_mission_at_every_capacity_fits_an_upload() {
+    use planner_core::geometry::FaceDir;
+    use planner_core::limits::{
+        MAX_FACES, MAX_NAME_BYTES, MAX_OBJECTS, MAX_OBSTACLES, MAX_OBSTACLE_BOXES, MAX_ZONES,
+    };
+    use planner_core::mission::{BoxSpec, Name, ObstacleSpec};
+    // A mission with a table of zones, to fill to MAX_ZONES.
+    let missions = all_missions();
+    let mission = missions
+        .iter()
+        .find(|m| m.spec().camera.zones.is_some())
+        .unwrap();
+    let mut spec = mission.spec().clone();
+    let long = |c: char| {
+        let mut n = Name::new();
+        (0..MAX_NAME_BYTES).for_each(|_| n.push(c).unwrap());
+        n
+    };
+    spec.name = long('m');
+    let mut object = mission.spec().objects[0].clone();
+    object.name = long('o');
+    object.faces.clear();
+    for face in [
+        FaceDir::North,
+        FaceDir::South,
+        FaceDir::East,
+        FaceDir::West,
+        FaceDir::Top,
+        FaceDir::Bottom,
+    ] {
+        object.faces.push(face).unwrap();
+    }
+    assert_eq!(object.faces.len(), MAX_FACES);
+    spec.objects.clear();
+    (0..MAX_OBJECTS).for_each(|_| spec.objects.push(object.clone()).unwrap());
+    let zones = spec.camera.zones.as_mut().unwrap();
+    let zone = zones[0];
+    zones.clear();
+    (0..MAX_ZONES).for_each(|_| zones.push(zone).unwrap());
+    // One part per obstacle spends the most bytes on names: the boxes are the same either way.
+    spec.obstacles.clear();
+    let part = BoxSpec {
+        min: [0.1; 3],
+        max: [0.2; 3],
+    };
+    for _ in 0..MAX_OBSTACLES.min(MAX_OBSTACLE_BOXES) {
+        let mut parts = heapless::Vec::new();
+        parts.push(part).unwrap();
+        spec.obstacles
+            .push(ObstacleSpec {
+                name: long('x'),
+                parts,
+            })
+            .unwrap();
+    }
+    let mut buf = [0u8; MAX_MISSION_BYTES];
+    let bytes = postcard::to_slice(&spec, &mut buf).expect("the largest mission fits an upload");
+    // The capacities are filled: well over the old limit of 4 kB.
+    assert!(bytes.len() > 6000, "{} bytes", bytes.len());
+    println!("the largest mission: {} bytes", bytes.len());
+}

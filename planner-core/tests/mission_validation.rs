@@ -319,10 +319,10 @@ fn object_fields() {
         &["objects[0]: more than 96 needed: the planner's capacity MAX_CUBES_PER_ZONE is 96"],
     );
     let object = &PAPER[PAPER.find("[[objects]]").unwrap()..PAPER.find("[start]").unwrap()];
-    let five = edit(PAPER, "[start]", &format!("{}[start]", object.repeat(4)));
+    let seventeen = edit(PAPER, "[start]", &format!("{}[start]", object.repeat(16)));
     assert_refused(
-        &five,
-        &["more than 4 entries: the planner's capacity MAX_OBJECTS is 4"],
+        &seventeen,
+        &["more than 16 entries: the planner's capacity MAX_OBJECTS is 16"],
     );
 }
 
@@ -345,12 +345,24 @@ fn obstacle_fields() {
     assert_refused(&edit(OBSTACLE, part, five), &["MAX_OBSTACLE_PARTS is 4"]);
     let obstacle =
         &OBSTACLE[OBSTACLE.find("[[obstacles]]").unwrap()..OBSTACLE.find("[start]").unwrap()];
-    let nine = edit(
+    let sixty_five = edit(
         OBSTACLE,
         "[start]",
-        &format!("{}[start]", obstacle.repeat(8)),
+        &format!("{}[start]", obstacle.repeat(64)),
     );
-    assert_refused(&nine, &["MAX_OBSTACLES is 8"]);
+    assert_refused(&sixty_five, &["MAX_OBSTACLES is 64"]);
+    // 17 obstacles of 4 parts: 68 boxes, more than the mission's 64 in all; the 17th is named.
+    let four = &five[..five.rfind(", {").unwrap()];
+    let four_parts = edit(obstacle, part, &format!("{four}]"));
+    let seventeen = edit(
+        OBSTACLE,
+        "[start]",
+        &format!("{}[start]", four_parts.repeat(16)),
+    );
+    assert_refused(
+        &seventeen,
+        &["obstacles[16].parts", "MAX_OBSTACLE_BOXES is 64"],
+    );
 }
 
 #[test]

@@ -86,7 +86,7 @@ pub enum Problem {
     InsideObstacles {
         /// The first obstacle or object that meets it.
         first: Name,
-        /// How many more meet it (a mission has at most `MAX_SOLIDS`, 36).
+        /// How many more meet it (a mission has at most `MAX_SOLIDS`, 80).
         others: u8,
     },
     /// The largest upward force does not exceed gravity `m g`.

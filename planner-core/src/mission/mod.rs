@@ -33,7 +33,9 @@ use crate::camera::Camera;
 use crate::dynamics::{Bounds3, Dynamics, State};
 use crate::free_space::Reach;
 use crate::geometry::{Compound, Cuboid, CuboidError, FaceDir, Point};
-use crate::limits::{MAX_FACES, MAX_HORIZON_STEPS, MAX_OBSTACLE_PARTS, MAX_SOLIDS, MAX_ZONES};
+use crate::limits::{
+    MAX_FACES, MAX_HORIZON_STEPS, MAX_OBSTACLE_BOXES, MAX_OBSTACLE_PARTS, MAX_SOLIDS, MAX_ZONES,
+};
 use crate::zones::{quantised_specs, Zone, ZoneBuilder, ZoneError, ZoneIndex, ZoneSpec};
 
 /// An object of interest: at least one of its zones guarantees its `Q`.
@@ -182,7 +184,18 @@ impl Mission {
         let zone_specs = zone_specs(&s.camera, &camera)?;
 
         let mut obstacles = Vec::new();
+        let mut boxes = 0;
         for (i, o) in s.obstacles.iter().enumerate() {
+            boxes += o.parts.len();
+            if boxes > MAX_OBSTACLE_BOXES {
+                return Err(MissionError::at(
+                    format_args!("obstacles[{i}].parts"),
+                    Problem::Capacity {
+                        limit: "MAX_OBSTACLE_BOXES",
+                        max: MAX_OBSTACLE_BOXES,
+                    },
+                ));
+            }
             if o.parts.is_empty() {
                 return Err(MissionError::at(
                     format_args!("obstacles[{i}].parts"),
@@ -286,14 +299,26 @@ impl Mission {
             return Err(MissionError::at("goal", problem));
         }
         // Free, and reachable from the start through free space (docs/design.md §14).
-        let reach = Reach::from_start(&start.position_m, &envelope, &solids);
-        if !reach.reaches(&reachable) {
-            return Err(MissionError::at("goal", Problem::Unreachable));
-        }
-        for (i, object) in objects.iter().enumerate() {
-            let builder = zone_builder(object, &camera, &envelope, &sight);
-            check_reach(i, object, &builder, &zone_specs, &reach, (&solids, &names))?;
-        }
+        Reach::with(&start.position_m, &envelope, &solids, |reach| {
+            if !reach.reaches(&reachable) {
+                return Err(MissionError::at("goal", Problem::Unreachable));
+            }
+            for (i, object) in objects.iter().enumerate() {
+                let builder = zone_builder(object, &camera, &envelope, &sight);
+                check_reach(i, object, &builder, &zone_specs, reach, (&solids, &names))?;
+            }
+            Ok(())
+        })
+        .map_err(|e| {
+            // Only without `std`, whose flood runs on the stack.
+            MissionError::at(
+                "obstacles",
+                Problem::Capacity {
+                    limit: "free_space::STACK_CELLS",
+                    max: e.max,
+                },
+            )
+        })??;
         let [earliest, latest] = s.goal.window_steps.unwrap_or([1, s.horizon_steps]);
         if earliest < 1 || earliest > latest || latest > s.horizon_steps {
             return Err(MissionError::at(
