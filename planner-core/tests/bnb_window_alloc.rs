@@ -65,12 +65,13 @@ fn window_updates_and_solves_allocate_only_inside_clarabel() {
             step_cost: 0.0,
         },
     }];
+    let aims = [Point::new(43.0, 100.0, 10.0)];
     let inputs = |state, targets, obstacles| WindowInputs {
         state,
         last_input_n: d.hover_input_n(),
         targets,
         obstacles,
-        aim: Point::new(43.0, 100.0, 10.0),
+        aims: &aims,
         to_go: Cuboid::new(Point::new(40.0, 97.0, 7.0), Point::new(46.0, 103.0, 13.0)).unwrap(),
     };
     let start = State::at_rest(Point::new(100.0, 40.0, 10.0));

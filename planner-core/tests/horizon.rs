@@ -171,39 +171,55 @@ fn a_disturbance_moves_the_input_bounds_the_window_plans_within() {
     assert!((u.x - 15.0).abs() < 1e-9, "braking with {} N", u.x);
 }
 
-/// Every solid a window can reach is in it, however many (docs/design.md §4, Sized windows):
-/// own-compound-obstacle has four within a window's reach at once, one more than the default
-/// slots, which a window used to leave out (and so not avoid).
+/// No plan crosses a solid of its mission: each step's segment of every plan flown is
+/// checked here against every inflated solid (not only the window's), none in reach is left
+/// out, and where more solids than `window_solids` lie in a window's reach (the city block),
+/// the trust region keeps every window to that many and every plan inside the region.
 #[test]
-fn every_solid_a_window_can_reach_is_in_it() {
-    let m = mission("own-compound-obstacle");
+fn no_plan_crosses_a_solid_and_the_trust_region_bounds_the_windows_of_a_city_block() {
     let settings = HorizonSettings::default();
-    let mut h = Horizon::new(&m, plan_route(&m).unwrap(), settings).unwrap();
-    let solids = m.inflated_solids();
-    let d = &m.dynamics;
-    // The box the positions of a window can reach: v_max dT per step on each axis.
-    let reach = settings.window.steps as f64 * d.dt_s * d.velocity_mps.max.amax();
-    let clock = planner_core::rehearsal::FrozenClock;
-    let (mut state, mut most) = (m.start, 0);
-    for _ in 0..usize::from(m.horizon_steps) {
-        let (u, report) = h.step(&state, &clock, Duration::from_secs(1));
-        let near = solids
-            .iter()
-            .filter(|s| s.inflated(reach).contains_closed(&state.position_m))
-            .count();
-        assert_eq!(report.solids_left_out, 0, "{report:?}");
-        assert!(
-            report.solids_in_window >= near,
-            "{near} in reach: {report:?}"
-        );
-        most = most.max(report.solids_in_window);
-        state = d.step(&state, &u);
-        if h.is_searched() && h.holds_goal(&state) {
-            break;
+    let clock = StdClock::new();
+    for (name, periods) in [("own-compound-obstacle", usize::MAX), ("city-block", 40)] {
+        let m = mission(name);
+        let mut h = Horizon::new(&m, plan_route(&m).unwrap(), settings).unwrap();
+        // A hair inside, for the solver's tolerance on the face rows.
+        let solids: Vec<_> = m.inflated_solids().iter().map(|s| s.shrunk(1e-4)).collect();
+        let trust_m = h.trust_region_m();
+        let d = &m.dynamics;
+        let (mut state, mut most) = (m.start, 0);
+        for _ in 0..usize::from(m.horizon_steps).min(periods) {
+            let (u, report) = h.step(&state, &clock, Duration::from_secs(1));
+            assert_eq!(report.solids_left_out, 0, "{name}: {report:?}");
+            most = most.max(report.solids_in_window);
+            let plan = &h.plan().states;
+            for w in plan.windows(2) {
+                let (a, b) = (&w[0].position_m, &w[1].position_m);
+                if let Some(s) = solids.iter().find(|s| s.segment_intersects(a, b)) {
+                    panic!("{name}: the plan from {a} to {b} crosses {s:?} ({report:?})");
+                }
+            }
+            let farthest = plan
+                .iter()
+                .map(|x| (x.position_m - state.position_m).xy().amax())
+                .fold(0.0, f64::max);
+            // A window's own plan (not a fallback shifted from the one before).
+            if matches!(
+                report.source,
+                PlanSource::Optimal | PlanSource::Incumbent { .. }
+            ) {
+                assert!(farthest <= trust_m + 1e-6, "{name}: {farthest} m out");
+            }
+            state = d.step(&state, &u);
+            if h.is_searched() && h.holds_goal(&state) {
+                break;
+            }
         }
+        if name == "city-block" {
+            assert!(trust_m.is_finite(), "no trust region in the city block");
+            assert!(most <= settings.window_solids, "{most} solids in a window");
+        } else {
+            assert!(trust_m.is_infinite(), "a trust region for {name}");
+        }
+        assert!(most >= 2, "{name}: at most {most} solids at once");
     }
-    assert!(
-        most > settings.window.obstacles,
-        "at most {most} solids at once"
-    );
 }

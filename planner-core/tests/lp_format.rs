@@ -153,7 +153,7 @@ fn window_n2() -> Miqp {
         last_input_n: dynamics.hover_input_n(),
         targets: &target,
         obstacles: &obstacle,
-        aim: Point::new(21.0, 6.0, 10.0),
+        aims: &[Point::new(21.0, 6.0, 10.0)],
         to_go: Cuboid::new(Point::new(20.0, 5.0, 9.0), Point::new(22.0, 7.0, 11.0)).unwrap(),
     };
     let stats = window.update(&inputs).expect("feasible");

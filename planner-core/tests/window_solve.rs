@@ -46,6 +46,9 @@ struct Anchor {
     targets: [Target; 2],
 }
 
+/// The anchor window's aim: its second target.
+const ANCHOR_AIM: [Point; 1] = [Point::new(43.0, 100.0, 10.0)];
+
 impl Anchor {
     fn new() -> Self {
         let building = Cuboid::new(Point::new(70.0, 70.0, 0.0), Point::new(130.0, 130.0, 60.0))
@@ -70,8 +73,8 @@ impl Anchor {
             last_input_n: Dynamics::paper_evaluation().hover_input_n(),
             targets: &self.targets,
             obstacles: &self.building,
-            aim: Point::new(43.0, 100.0, 10.0),
-            to_go: cube(Point::new(43.0, 100.0, 10.0), 2.0),
+            aims: &ANCHOR_AIM,
+            to_go: cube(ANCHOR_AIM[0], 2.0),
         }
     }
 }
@@ -280,7 +283,7 @@ fn node_presolve_and_rounding_keep_the_optimum() {
             last_input_n: d.hover_input_n(),
             targets: &targets,
             obstacles: &obstacles,
-            aim,
+            aims: &[aim],
             to_go: cube(aim, 2.0),
         };
         window.update(&inputs).unwrap();
@@ -324,7 +327,7 @@ fn a_window_with_empty_slots_has_the_optimum_of_one_that_fits() {
                 last_input_n: d.hover_input_n(),
                 targets: &targets,
                 obstacles: &obstacles[..used],
-                aim,
+                aims: &[aim],
                 to_go: cube(aim, 2.0),
             };
             let mut fits = Window::new(config(used, targets.len()), &d, &envelope(), UNIT).unwrap();
@@ -396,7 +399,7 @@ fn obstacle_at_full_speed_is_never_cut() {
         last_input_n: Dynamics::paper_evaluation().hover_input_n(),
         targets: &targets,
         obstacles: &wall,
-        aim: Point::new(90.0, 0.0, 10.0),
+        aims: &[Point::new(90.0, 0.0, 10.0)],
         to_go: cube(Point::new(90.0, 0.0, 10.0), 2.0),
     };
     let config = WindowConfig {
@@ -434,7 +437,7 @@ fn a_window_whose_every_path_is_blocked_is_infeasible() {
         last_input_n: Dynamics::paper_evaluation().hover_input_n(),
         targets: &targets,
         obstacles: &wall,
-        aim: Point::new(70.0, 0.0, 10.0),
+        aims: &[Point::new(70.0, 0.0, 10.0)],
         to_go: cube(Point::new(70.0, 0.0, 10.0), 2.0),
     };
     let config = WindowConfig {
@@ -548,7 +551,7 @@ fn a_held_goal_counts_from_the_step_the_plan_stays_inside() {
             last_input_n: d.hover_input_n(),
             targets: &targets,
             obstacles: &[],
-            aim: goal.center(),
+            aims: &[goal.center()],
             to_go: cube(goal.center(), 2.0),
         };
         window.update(&inputs).unwrap();
@@ -608,7 +611,7 @@ fn the_time_to_go_is_priced_from_where_the_velocity_carries_the_vehicle() {
         last_input_n: d.hover_input_n(),
         targets: &[],
         obstacles: &[],
-        aim: region.center(),
+        aims: &[region.center()],
         to_go: region,
     };
     window.update(&inputs).unwrap();

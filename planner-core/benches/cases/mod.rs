@@ -48,7 +48,7 @@ impl Case {
             last_input_n: setup.dynamics.hover_input_n(),
             targets,
             obstacles,
-            aim: targets.last().expect("a target").region.center(),
+            aims: &[targets.last().expect("a target").region.center()],
             to_go: targets.last().expect("a target").region,
         };
         let stats = window

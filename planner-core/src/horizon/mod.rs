@@ -43,7 +43,7 @@ mod windows;
 
 pub use settings::{plan_flight, HorizonSettings};
 
-use windows::{reach_m, Windows};
+use windows::{least_trust_m, reach_m, trust_region, Windows};
 
 /// Where the input of a period came from.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -154,6 +154,12 @@ pub struct Horizon {
     triggers: Vec<Trigger>,
     /// Indices into `solids`, sorted by distance each period.
     by_distance: Vec<usize>,
+    /// The window's reach tube this period ([`Window::reach_tube`]).
+    tube: Vec<Cuboid>,
+    /// The aim of each step this period ([`Horizon::load_aims`]).
+    aims: Vec<Point>,
+    /// The trust region's half-width, metres (infinite: none).
+    trust_m: f64,
     last_input_n: Vector3<f64>,
     /// The time from each target through the rest of the route to the goal, seconds.
     tail_s: Vec<f64>,
@@ -182,18 +188,23 @@ impl Horizon {
             last_input_n: mission.dynamics.hover_input_n(),
             targets: &[],
             obstacles: &[],
-            aim: mission.start.position_m,
+            aims: &[mission.start.position_m],
             to_go: mission.goal.region,
         };
         let solids = mission.inflated_solids();
-        // Room for every solid a window can reach (docs/design.md §4, Sized windows).
-        let in_reach =
-            windows::most_in_reach(&solids, reach_m(&mission.dynamics, settings.window.steps));
+        // Room for every solid a window can reach (docs/design.md §4, Sized windows), within
+        // a trust region where more than `window_solids` would be (§15).
+        let (trust_m, in_reach) = trust_region(
+            &solids,
+            &reach_m(&mission.dynamics, settings.window.steps),
+            least_trust_m(&mission.dynamics),
+            settings.window_solids,
+        );
         let capacity = WindowConfig {
             obstacles: settings.window.obstacles.max(in_reach),
             ..settings.window_capacity()
         };
-        let windows = Windows::new(
+        let mut windows = Windows::new(
             capacity,
             &mission.dynamics,
             &mission.envelope,
@@ -202,6 +213,7 @@ impl Horizon {
             settings.envelope_margin_m,
             &hold,
         )?;
+        windows.set_all(|w| w.set_trust_region(trust_m));
         let n_targets = route.targets.len();
         let model = TravelModel::new(&mission.dynamics);
         let tail_s = route.tail_s(&mission.goal.region, &model, &solids, mission.envelope);
@@ -211,6 +223,9 @@ impl Horizon {
             look_ahead: settings.window.targets,
             time_price: settings.visit_step_cost,
             by_distance: (0..solids.len()).collect(),
+            tube: vec![mission.envelope; settings.window.steps + 1],
+            aims: Vec::with_capacity(settings.window.steps + 1),
+            trust_m,
             settings,
             calm: mission.dynamics,
             dynamics: mission.dynamics,
@@ -362,20 +377,16 @@ impl Horizon {
             return (u, report);
         }
         let beyond = self.load_targets(state);
+        self.rank_skips();
         let solids_left_out = self.load_obstacles(state);
         let to_go = self.toward(state, &beyond);
         // In the goal it holds, the vehicle comes to rest where braking takes it (within the
         // goal): pulled to the centre it crossed the goal and crept back for seconds.
-        let aim = match self.targets.last() {
-            Some(t) if t.mode.is_held() && t.region.contains_closed(&state.position_m) => {
-                t.region.nearest_point(&self.stopping_point(state))
-            }
-            Some(t) => self.toward(state, &t.region).center(),
-            None => to_go.center(),
-        };
+        self.load_aims(state, &beyond);
         // Moved out for the period (no allocation) so the solve can borrow `self`.
         let targets = core::mem::take(&mut self.targets);
         let obstacles = core::mem::take(&mut self.obstacles);
+        let aims = core::mem::take(&mut self.aims);
         // Every target is optional (and the goal held), so no target makes a window
         // infeasible: a window is refused only for a blocked obstacle or a bad state.
         let inputs = WindowInputs {
@@ -383,7 +394,7 @@ impl Horizon {
             last_input_n: self.last_input_n,
             targets: &targets,
             obstacles: &obstacles,
-            aim,
+            aims: &aims,
             to_go,
         };
         let updated = self
@@ -423,6 +434,7 @@ impl Horizon {
         }
         self.targets = targets;
         self.obstacles = obstacles;
+        self.aims = aims;
         report.solve_time = clock.now().saturating_sub(start);
         let u = self.plan.inputs_n[0];
         self.last_input_n = u;
@@ -591,11 +603,20 @@ impl Horizon {
         self.goal.shrunk(self.settings.visit_margin_m)
     }
 
-    /// The inflated solids the window can reach, nearest first, as many as it has slots;
-    /// returns how many in reach were left out.
+    /// The inflated solids the window's reach tube meets, nearest first, as many as it has
+    /// slots; returns how many it meets were left out (none: the slots are sized for the
+    /// most any period can meet, docs/design.md §4 and §15).
     fn load_obstacles(&mut self, state: &State) -> usize {
-        let d = &self.dynamics;
-        let reach_m = reach_m(d, self.settings.window.steps);
+        self.windows.last().reach_tube(state, &mut self.tube);
+        // A step's segment lies in the hull of its two boxes, and the rows of S_1..S_4 hold
+        // along it: a solid that meets the hull is in reach.
+        let tube = &self.tube;
+        let meets = |s: &Cuboid| {
+            tube.windows(2).any(|b| {
+                let (lo, hi) = (b[0].min.inf(&b[1].min), b[0].max.sup(&b[1].max));
+                (0..3).all(|i| s.min[i] <= hi[i] && lo[i] <= s.max[i])
+            })
+        };
         let p = state.position_m;
         let solids = &self.solids;
         // Sorting indices in place allocates nothing (unlike a stable sort).
@@ -606,11 +627,74 @@ impl Horizon {
             self.by_distance
                 .iter()
                 .map(|&i| solids[i])
-                .take_while(|s| s.distance(&p) <= reach_m)
+                .filter(|s| meets(s))
                 .take(self.windows.obstacle_slots()),
         );
-        let in_reach = solids.iter().filter(|s| s.distance(&p) <= reach_m).count();
+        let in_reach = solids.iter().filter(|s| meets(s)).count();
         in_reach - self.obstacles.len()
+    }
+
+    /// The trust region's half-width along `x` and `y`, metres: infinite unless the mission
+    /// has more solids in a window's reach than [`HorizonSettings::window_solids`]
+    /// (docs/design.md §15).
+    pub fn trust_region_m(&self) -> f64 {
+        self.trust_m
+    }
+
+    /// The aim of each step (eq `PEP`): where the travel model would be `t dT` from now,
+    /// flying the window's targets in route order and on toward `beyond`, so that the pull
+    /// passes each target when it is due. One aim at the last target drew plans away from
+    /// the first when it was a detour (a roof 30 m above the cell after it: the window put
+    /// the roof's visit at its last step every period, and the flight aborted, docs/design.md
+    /// §15). In the goal it holds: where braking brings the vehicle to rest.
+    fn load_aims(&mut self, state: &State, beyond: &Cuboid) {
+        self.aims.clear();
+        if let Some(t) = self.targets.last() {
+            if t.mode.is_held() && t.region.contains_closed(&state.position_m) {
+                let rest = t.region.nearest_point(&self.stopping_point(state));
+                self.aims.push(rest);
+                return;
+            }
+        }
+        let airspace = Airspace::new(&self.solids, self.envelope);
+        let (dt, steps) = (self.dynamics.dt_s, self.settings.window.steps);
+        let stops = self.targets.iter().map(|t| t.region.center());
+        let (mut from, mut elapsed_s, mut t) = (state.position_m, 0.0, 1);
+        for to in stops.chain(core::iter::once(beyond.center())) {
+            let path = self.model.leg_path(&from, &to, &airspace);
+            for leg in path.points.windows(2) {
+                let (a, b) = (leg[0], leg[1]);
+                let leg_s = self.model.travel_time_s(&a, &b);
+                while t <= steps && t as f64 * dt <= elapsed_s + leg_s {
+                    let f = (t as f64 * dt - elapsed_s) / leg_s;
+                    self.aims.push(a + (b - a) * f);
+                    t += 1;
+                }
+                elapsed_s += leg_s;
+            }
+            from = to;
+        }
+        // Beyond the last stop the window holds it.
+        if t <= steps {
+            self.aims.push(from);
+        }
+    }
+
+    /// Skipping a target costs twice what skipping the one after it does: a window that
+    /// cannot visit all it is given visits the earliest in route order. At one price the pull
+    /// toward the aim (the last target) chose: in a city block the vehicle left a roof it was
+    /// climbing to for the cell after it, and skipped the roof again every period, hovering
+    /// between the two until the flight was aborted (docs/design.md §4).
+    fn rank_skips(&mut self) {
+        let n = self.targets.len();
+        for (k, t) in self.targets.iter_mut().enumerate() {
+            let factor = f64::from(1u32 << (n - 1 - k).min(16));
+            if let TargetMode::Optional { skip_cost, .. } | TargetMode::Hold { skip_cost, .. } =
+                &mut t.mode
+            {
+                *skip_cost = self.settings.skip_cost * factor;
+            }
+        }
     }
 
     /// How the window treats the targets (and the goal) it is given.

@@ -37,6 +37,10 @@ pub struct HorizonSettings {
     /// (it builds as many as the most solids a window of its mission can reach,
     /// docs/design.md §4, Sized windows).
     pub window: WindowConfig,
+    /// The most solids a window plans around before a trust region narrows its reach along
+    /// `x` and `y` (docs/design.md §15): in a city block every building within a window's
+    /// flight would otherwise be a slot.
+    pub window_solids: usize,
     /// Branch-and-bound settings.
     pub bnb: BnbSettings,
     /// Relative gap at which a window counts as solved.
@@ -92,6 +96,7 @@ impl Default for HorizonSettings {
                 obstacles: 3,
                 targets: 2,
             },
+            window_solids: 8,
             bnb: BnbSettings::default(),
             rel_gap: 1e-3,
             max_nodes: 20_000,

@@ -15,8 +15,9 @@ use crate::rehearsal::FrozenClock;
 use crate::window::{Window, WindowConfig, WindowInputs, WindowWeights};
 
 use super::HorizonError;
-use crate::dynamics::Dynamics;
-use crate::geometry::{Cuboid, Point};
+use crate::dynamics::{Dynamics, State};
+use crate::geometry::Cuboid;
+use nalgebra::Vector3;
 
 /// A window and the search built for its structure.
 pub(super) struct SizedWindow {
@@ -51,30 +52,98 @@ pub(super) fn obstacle_sizes(most: usize) -> impl Iterator<Item = usize> {
     small.chain(doubling).chain(last)
 }
 
-/// The distance within which a window may meet a solid, metres: its positions move at most
-/// `v_max dT` per step on each axis, so over `steps` no farther than this from the first.
-pub(super) fn reach_m(dynamics: &Dynamics, steps: usize) -> f64 {
-    steps as f64 * dynamics.dt_s * dynamics.velocity_mps.max.amax() * 3f64.sqrt()
+/// How far a window's positions can get from its first along each axis, metres: at most
+/// `v_max dT` a step ([`crate::reach`]), over one step more than the window's for a measured
+/// velocity above the bound (a gust).
+pub(super) fn reach_m(dynamics: &Dynamics, steps: usize) -> Vector3<f64> {
+    let v = &dynamics.velocity_mps;
+    v.max.abs().sup(&v.min.abs()) * ((steps + 1) as f64 * dynamics.dt_s)
 }
 
-/// The most of `solids` that lie within `reach_m` of one point anywhere: the obstacle slots a
-/// mission's windows need so that none ever leaves a solid in reach out (docs/design.md §4,
-/// Sized windows). Counted over the solids grown by `reach_m` on every side (a superset of
-/// the points within `reach_m`), whose deepest overlap lies at a point whose every coordinate
-/// is some grown solid's lower corner: at most 36^4 containment tests for the largest
-/// mission ([`crate::limits::MAX_SOLIDS`]).
-pub(super) fn most_in_reach(solids: &[Cuboid], reach_m: f64) -> usize {
-    let grown: Vec<Cuboid> = solids.iter().map(|s| s.inflated(reach_m)).collect();
-    let depth = |p: &Point| grown.iter().filter(|g| g.contains_closed(p)).count();
+/// The most of `solids` a box of half-widths `reach_m` around one point anywhere meets: the
+/// obstacle slots a mission's windows need so that none ever leaves a solid in reach out
+/// (docs/design.md §4, Sized windows). Counted over the solids grown by `reach_m`, whose
+/// deepest overlap holds a point whose every coordinate is some grown solid's lower end:
+/// each axis in turn narrows the candidates to the solids that hold the coordinate so far.
+pub(super) fn most_in_reach(solids: &[Cuboid], reach_m: &Vector3<f64>) -> usize {
+    let grown: Vec<Cuboid> = solids
+        .iter()
+        .map(|s| Cuboid {
+            min: s.min - reach_m,
+            max: s.max + reach_m,
+        })
+        .collect();
+    let holds = |g: &Cuboid, axis: usize, c: f64| g.min[axis] <= c && c <= g.max[axis];
+    let (mut on_x, mut on_y) = (Vec::new(), Vec::new());
     let mut most = 0;
     for a in &grown {
-        for b in &grown {
-            for c in &grown {
-                most = most.max(depth(&Point::new(a.min.x, b.min.y, c.min.z)));
+        on_x.clear();
+        on_x.extend(grown.iter().filter(|g| holds(g, 0, a.min.x)));
+        // Fewer candidates than the deepest overlap found cannot beat it.
+        if on_x.len() <= most {
+            continue;
+        }
+        for b in &on_x {
+            on_y.clear();
+            on_y.extend(on_x.iter().copied().filter(|g| holds(g, 1, b.min.y)));
+            if on_y.len() <= most {
+                continue;
+            }
+            for c in &on_y {
+                most = most.max(on_y.iter().filter(|g| holds(g, 2, c.min.z)).count());
             }
         }
     }
     most
+}
+
+/// The narrowest trust region, metres: room along `x` and `y` to brake from top speed, and
+/// two steps at that speed (the period flown before the next window, and one between samples).
+pub(super) fn least_trust_m(d: &Dynamics) -> f64 {
+    let v = d.velocity_mps.max;
+    let start = State {
+        position_m: Vector3::zeros(),
+        velocity_mps: Vector3::new(v.x, v.y, 0.0),
+    };
+    let steps = d.braking_steps(&start, super::BRAKED_MPS, crate::limits::MAX_HORIZON_STEPS);
+    let end = (0..steps).fold(start, |x, _| d.step(&x, &d.braking_input_n(&x)));
+    end.position_m.xy().amax() + 2.0 * v.x.max(v.y) * d.dt_s
+}
+
+/// The half-width of the trust region (docs/design.md §15, infinite: none) and the obstacle
+/// slots a window then needs. None when no point has more than `most` of `solids` within
+/// `reach_m`; else the widest region, down to `least_m`, that keeps them to `most`; at
+/// `least_m`, as many slots as solids lie within it.
+pub(super) fn trust_region(
+    solids: &[Cuboid],
+    reach_m: &Vector3<f64>,
+    least_m: f64,
+    most: usize,
+) -> (f64, usize) {
+    let within = |r: f64| {
+        most_in_reach(
+            solids,
+            &Vector3::new(reach_m.x.min(r), reach_m.y.min(r), reach_m.z),
+        )
+    };
+    let all = within(f64::INFINITY);
+    if all <= most {
+        return (f64::INFINITY, all);
+    }
+    let (mut lo, mut hi) = (least_m, reach_m.x.max(reach_m.y));
+    if within(lo) > most {
+        return (lo, within(lo));
+    }
+    // The count only grows with the region: bisect to a decimetre.
+    while hi - lo > 0.1 {
+        let mid = 0.5 * (lo + hi);
+        if within(mid) <= most {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    (lo, within(lo))
 }
 
 impl Windows {
@@ -168,6 +237,12 @@ impl Windows {
         self.capacity.obstacles
     }
 
+    /// The window of the last [`fit`](Self::fit) (every window has the same model, envelope
+    /// and trust region: [`Window::reach_tube`] is alike in all).
+    pub fn last(&self) -> &Window {
+        &self.sized[self.current].window
+    }
+
     /// The window of the last [`fit`](Self::fit), and the pool to search it in
     /// ([`BranchAndBound::solve_in`]).
     pub fn current(&mut self) -> (&mut SizedWindow, &mut NodePool) {
@@ -178,7 +253,13 @@ impl Windows {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Point;
     use proptest::prelude::*;
+
+    /// Closed boxes that share a point.
+    fn meets(a: &Cuboid, b: &Cuboid) -> bool {
+        (0..3).all(|i| a.min[i] <= b.max[i] && b.min[i] <= a.max[i])
+    }
 
     /// Boxes with integer corners in `[0, 10]`, 1 to 4 m on a side.
     fn boxes() -> impl Strategy<Value = Vec<Cuboid>> {
@@ -210,15 +291,35 @@ mod tests {
                     }
                 }
             }
-            prop_assert_eq!(most_in_reach(&solids, reach), deepest);
+            prop_assert_eq!(most_in_reach(&solids, &Vector3::repeat(reach)), deepest);
         }
 
-        /// Every point within the reach of a solid lies in it grown by the reach.
+        /// Every solid that a box of the reach's half-widths around a point meets is counted.
         #[test]
         fn a_solid_within_reach_of_a_point_is_counted(solids in boxes(), p in (-3.0..13.0f64, -3.0..13.0f64, -3.0..13.0f64)) {
-            let (p, reach) = (Point::new(p.0, p.1, p.2), 2.5);
-            let near = solids.iter().filter(|s| s.distance(&p) <= reach).count();
-            prop_assert!(near <= most_in_reach(&solids, reach));
+            let (p, reach) = (Point::new(p.0, p.1, p.2), Vector3::new(2.5, 1.5, 3.0));
+            let around = Cuboid { min: p - reach, max: p + reach };
+            let near = solids.iter().filter(|s| meets(s, &around)).count();
+            prop_assert!(near <= most_in_reach(&solids, &reach));
+        }
+
+        /// The trust region keeps the solids in reach to the most asked for, and is the widest
+        /// that does (a decimetre wider meets more), unless the least region meets more.
+        #[test]
+        fn the_trust_region_is_the_widest_that_keeps_the_solids_to_the_most(solids in boxes(), most in 0..4usize) {
+            let reach = Vector3::new(6.0, 6.0, 4.0);
+            let (least, r) = (1.0, 6.0);
+            let (trust, slots) = trust_region(&solids, &reach, least, most);
+            let at = |w: f64| most_in_reach(&solids, &Vector3::new(reach.x.min(w), reach.y.min(w), reach.z));
+            prop_assert_eq!(slots, at(trust));
+            if trust.is_infinite() {
+                prop_assert!(at(r) <= most);
+            } else if trust > least {
+                prop_assert!(slots <= most);
+                prop_assert!(at(trust + 0.2) > most);
+            } else {
+                prop_assert!(slots > most || at(least + 0.2) > most);
+            }
         }
     }
 

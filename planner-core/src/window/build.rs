@@ -49,6 +49,8 @@ pub(super) struct Layout {
     pub(super) envelope: Cuboid,
     /// [`Window::set_envelope_margin`].
     pub(super) envelope_margin_m: f64,
+    /// [`Window::set_trust_region`] (infinite: none).
+    pub(super) trust_m: f64,
     pub(super) weights: WindowWeights,
     /// `p_t`, `v_t` for `t = 0..=N` (index 0 unused: `x_0` is data).
     pub(super) p: Vec<[VarId; 3]>,
@@ -238,6 +240,7 @@ impl Window {
                 dynamics: *dynamics,
                 envelope: *envelope,
                 envelope_margin_m: 0.0,
+                trust_m: f64::INFINITY,
                 weights,
                 p,
                 v,

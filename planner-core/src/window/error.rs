@@ -26,9 +26,12 @@ pub enum WindowUpdateError {
     /// Obstacle `.0` blocks every face at step `.1` for every reachable position.
     #[error("obstacle {0} blocks step {1}")]
     Blocked(usize, usize),
-    /// The state is NaN or infinite.
-    #[error("the state is not finite")]
+    /// The state, the last input or an aim is NaN or infinite.
+    #[error("the state, the last input or an aim is not finite")]
     NotFinite,
+    /// No aim was given (`WindowInputs::aims` is empty).
+    #[error("no aim for the path error")]
+    NoAim,
     /// Target `.0` is held ([`TargetMode::Hold`](super::TargetMode::Hold)) but is not the
     /// last one.
     #[error("target {0} is held but not the last")]

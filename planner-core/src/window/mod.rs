@@ -186,8 +186,9 @@ pub struct WindowInputs<'a> {
     pub targets: &'a [Target],
     /// Obstacles and objects, already inflated by the vehicle radius and margin.
     pub obstacles: &'a [Cuboid],
-    /// The point the path error penalty pulls toward.
-    pub aim: Point,
+    /// The points the path error penalty (eq `PEP`) pulls toward, one per step `t = 1..N`;
+    /// a shorter list holds its last point for the steps after it. At least one.
+    pub aims: &'a [Point],
     /// The region whose time to go is priced at the window's end (the next target beyond the
     /// window, say), see `ToGo`.
     pub to_go: Cuboid,
@@ -254,6 +255,21 @@ impl Window {
     /// feasible and never plans deeper into the band. Takes effect at the next update.
     pub fn set_envelope_margin(&mut self, margin_m: f64) {
         self.layout.envelope_margin_m = margin_m.max(0.0);
+    }
+
+    /// Keeps every planned position within `half_width_m` of `p_0` along `x` and `y` (the
+    /// trust region of docs/design.md §15; infinite: none): it bounds the solids a window can
+    /// meet in a city block. Takes effect at the next update.
+    pub fn set_trust_region(&mut self, half_width_m: f64) {
+        self.layout.trust_m = half_width_m.max(0.0);
+    }
+
+    /// The boxes `B_0..B_N` the positions can reach from `state` within the input bounds,
+    /// the envelope less its margin and the trust region (the reach tube; `out` holds
+    /// `N + 1`). The window's solids are those the tube meets ([`Window::update`] bounds the
+    /// positions by these boxes).
+    pub fn reach_tube(&self, state: &State, out: &mut [Cuboid]) {
+        self.layout.reach_tube(state, out);
     }
 
     /// Bounds the inputs of the windows from the next [`Window::update`] on: the calm-air

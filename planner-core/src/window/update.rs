@@ -5,8 +5,32 @@
 use crate::dynamics::State;
 use crate::geometry::{Cuboid, HalfSpace};
 use crate::reach::reachable_boxes;
+use nalgebra::Vector3;
 
+use super::build::Layout;
 use super::{PresolveStats, TargetMode, Window, WindowInputs, WindowUpdateError};
+
+impl Layout {
+    /// [`Window::reach_tube`].
+    pub(super) fn reach_tube(&self, state: &State, out: &mut [Cuboid]) {
+        // The envelope less its margin, open down to where the vehicle already is, within the
+        // trust region around it.
+        let p0 = &state.position_m;
+        let inner = self.envelope.shrunk(self.envelope_margin_m);
+        let trust = Vector3::new(self.trust_m, self.trust_m, f64::INFINITY);
+        let clip = Cuboid {
+            min: inner
+                .min
+                .inf(&p0.sup(&self.envelope.min))
+                .sup(&(p0 - trust)),
+            max: inner
+                .max
+                .sup(&p0.inf(&self.envelope.max))
+                .inf(&(p0 + trust)),
+        };
+        reachable_boxes(&self.dynamics, state, &clip, out);
+    }
+}
 
 impl Window {
     /// Loads one window's data and presolves it: the measured state, the targets, the
@@ -27,11 +51,14 @@ impl Window {
         if let Some(k) = (0..last).find(|&k| w.targets[k].mode.is_held()) {
             return Err(WindowUpdateError::HeldNotLast(k));
         }
+        if w.aims.is_empty() {
+            return Err(WindowUpdateError::NoAim);
+        }
         if !w.state.is_finite()
             || !w
                 .last_input_n
                 .iter()
-                .chain(w.aim.iter())
+                .chain(w.aims.iter().flat_map(|a| a.iter()))
                 .all(|c| c.is_finite())
         {
             return Err(WindowUpdateError::NotFinite);
@@ -46,14 +73,7 @@ impl Window {
         for (s, slot) in loaded.obstacles.iter_mut().enumerate() {
             *slot = w.obstacles.get(s).copied();
         }
-        // The envelope less its margin, open down to where the vehicle already is.
-        let p0 = &w.state.position_m;
-        let inner = lay.envelope.shrunk(lay.envelope_margin_m);
-        let clip = Cuboid {
-            min: inner.min.inf(&p0.sup(&lay.envelope.min)),
-            max: inner.max.sup(&p0.inf(&lay.envelope.max)),
-        };
-        reachable_boxes(&d, &w.state, &clip, &mut loaded.forward);
+        lay.reach_tube(&w.state, &mut loaded.forward);
 
         // Dynamics from x_0, within the input bounds of the period.
         lay.dynamics_rows.set_start(miqp, &w.state)?;
@@ -65,11 +85,12 @@ impl Window {
 
         // Objective data: PEP toward the aim, IFP from u_{-1}, cost-to-go of skipped targets.
         let wts = lay.weights;
-        self.offset = wts.path_error * n as f64 * w.aim.norm_squared()
+        let aim = |t: usize| w.aims[(t - 1).min(w.aims.len() - 1)];
+        self.offset = wts.path_error * (1..=n).map(|t| aim(t).norm_squared()).sum::<f64>()
             + wts.input_fluctuation * w.last_input_n.norm_squared();
         for t in 1..=n {
             for i in 0..3 {
-                miqp.set_linear_cost(lay.p[t][i], -2.0 * wts.path_error * w.aim[i])?;
+                miqp.set_linear_cost(lay.p[t][i], -2.0 * wts.path_error * aim(t)[i])?;
             }
         }
         for i in 0..3 {
