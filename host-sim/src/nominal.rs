@@ -57,6 +57,8 @@ pub struct Flight {
     /// The rehearsal that chose the route and the look-ahead, if one ran, and its wall time
     /// in seconds.
     pub rehearsal: Option<(Choice, f64)>,
+    /// The windows' trust region, metres (infinite: none).
+    pub trust_region_m: f64,
 }
 
 /// Flies `mission`, calling `progress` after each period with (steps flown, visited, total).
@@ -124,6 +126,7 @@ pub fn fly(
         periods,
         route,
         rehearsal,
+        trust_region_m: horizon.trust_region_m(),
     })
 }
 
@@ -144,7 +147,10 @@ impl Flight {
                 mission,
                 &self.route,
                 &self.trajectory,
-                Planning::of(&periods, None),
+                Planning {
+                    trust_region_m: Some(self.trust_region_m).filter(|r| r.is_finite()),
+                    ..Planning::of(&periods, None)
+                },
             )
         }
     }

@@ -187,6 +187,12 @@ impl Flight {
         self.next_period_s = f64::NEG_INFINITY;
     }
 
+    /// The half-width of the windows' trust region, metres (infinite: none; docs/design.md
+    /// §15).
+    pub fn trust_region_m(&self) -> f64 {
+        self.horizon.trust_region_m()
+    }
+
     /// The settings flown with (the flight plan's where the mission carries one).
     pub fn settings(&self) -> &HorizonSettings {
         &self.settings

@@ -3,6 +3,7 @@
 
 use planner_core::horizon::PlanSource;
 use planner_core::mission::Mission;
+use planner_core::progress::Escalation;
 use planner_core::route::Route;
 use searchplan_link::contract::{PlanSourceCode, PlannerStatus};
 
@@ -49,6 +50,12 @@ impl FlownFlight {
                 window_error: Some(s.window_error == 1),
                 solids_left_out: Some(usize::from(s.solids_left_out)),
                 solids: Some(usize::from(s.solids_in_window)),
+                escalation: match s.escalation {
+                    0 => Escalation::None,
+                    1 => Escalation::TimePriceRaised,
+                    2 => Escalation::LookAheadRaised,
+                    _ => Escalation::Aborted,
+                },
             });
         }
         let misses = self.statuses.iter().map(|s| s.deadline_misses).max();

@@ -199,8 +199,25 @@ impl Report {
         );
         if let Some(most) = self.planning.most_solids_in_window {
             let left_out = self.planning.fallbacks.solids_left_out.unwrap_or(0);
+            let trust = self.planning.trust_region_m.map_or(String::new(), |r| {
+                format!(" (windows within a trust region of {r:.1} m)")
+            });
             text.push_str(&format!(
-                "  solids: at most {most} in a window; {left_out} windows left one in reach out\n"
+                "  solids: at most {most} in a window{trust}; {left_out} windows left one in \
+                 reach out\n"
+            ));
+        }
+        if !self.planning.escalations.is_empty() {
+            let levels: Vec<String> = self
+                .planning
+                .escalations
+                .iter()
+                .map(|l| format!("{} at period {}", l.level, l.period))
+                .collect();
+            text.push_str(&format!(
+                "  progress: {}
+",
+                levels.join(", ")
             ));
         }
         if let Some(r) = &self.rehearsal {

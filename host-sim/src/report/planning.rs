@@ -2,6 +2,7 @@
 //! fallbacks taken, whoever planned (the nominal flight's horizon or onboard).
 
 use planner_core::horizon::{PlanSource, StepReport};
+use planner_core::progress::Escalation;
 use serde::Serialize;
 
 /// Per-window solve figures.
@@ -23,6 +24,22 @@ pub struct Planning {
     /// them (`fly` only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub deadline_misses: Option<u32>,
+    /// The half-width of the windows' trust region, metres, when the mission has one
+    /// (docs/design.md §15; `plan` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trust_region_m: Option<f64>,
+    /// Each level the progress monitor raised, at the first period it was in force (an
+    /// abort is the last: the planner held the vehicle from there on).
+    pub escalations: Vec<LevelReached>,
+}
+
+/// A level of the progress monitor and the first period it was in force.
+#[derive(Debug, Clone, Serialize)]
+pub struct LevelReached {
+    /// [`Escalation::name`].
+    pub level: &'static str,
+    /// The period, counted from 0.
+    pub period: usize,
 }
 
 /// What one planning period reports, whoever planned it: the nominal flight's
@@ -41,6 +58,8 @@ pub struct PeriodFigures {
     pub solids_left_out: Option<usize>,
     /// Solids in the window.
     pub solids: Option<usize>,
+    /// The progress monitor's level in the period.
+    pub escalation: Escalation,
 }
 
 impl From<&StepReport> for PeriodFigures {
@@ -52,6 +71,7 @@ impl From<&StepReport> for PeriodFigures {
             window_error: Some(r.window_error),
             solids_left_out: Some(r.solids_left_out),
             solids: Some(r.solids_in_window),
+            escalation: r.escalation,
         }
     }
 }
@@ -82,6 +102,20 @@ impl Planning {
                 .map(|r| r.solids)
                 .try_fold(0, |most, n| n.map(|n| most.max(n))),
             deadline_misses,
+            trust_region_m: None,
+            escalations: periods
+                .iter()
+                .enumerate()
+                .scan(Escalation::None, |level, (period, r)| {
+                    let raised = r.escalation != *level && r.escalation != Escalation::None;
+                    *level = r.escalation;
+                    Some(raised.then_some(LevelReached {
+                        level: r.escalation.name(),
+                        period,
+                    }))
+                })
+                .flatten()
+                .collect(),
         }
     }
 }

@@ -38,7 +38,12 @@ impl core::fmt::Display for FlownWith<'_> {
             f,
             "flown with {origin}: {pricing} order, {} targets ahead, {} per step of time",
             s.window.targets, s.visit_step_cost
-        )
+        )?;
+        let trust_m = self.0.trust_region_m();
+        if trust_m.is_finite() {
+            write!(f, ", windows within {trust_m:.1} m (trust region)")?;
+        }
+        Ok(())
     }
 }
 
