@@ -25,7 +25,8 @@ const HANG_S: f64 = 2.0;
 const MAX_ERROR_CHARS: usize = MAX_PARSE_MESSAGE_CHARS + 200;
 
 /// Every mission of the repository.
-const SEEDS: [&str; 19] = [
+const SEEDS: [&str; 20] = [
+    include_str!("../../missions/city-block.toml"),
     include_str!("../../missions/own-compound-obstacle.toml"),
     include_str!("../../missions/own-fenced-yard.toml"),
     include_str!("../../missions/own-light-quad.toml"),

@@ -93,6 +93,7 @@ missions! {
     paper_two_objects => "paper-two-objects",
     paper_weights_energy => "paper-weights-energy",
     paper_weights_time => "paper-weights-time",
+    city_block => "city-block",
     own_compound_obstacle => "own-compound-obstacle",
     own_fenced_yard => "own-fenced-yard",
     own_light_quad => "own-light-quad",
