@@ -137,10 +137,10 @@ impl ProgressMonitor {
             self.stalled = 0;
             return self.level;
         }
-        // Never count a rise as the new best: a stall that drifts back must still end.
-        if time_to_go_s < self.best_s {
-            self.best_s = time_to_go_s;
-        }
+        // The best stays where progress was last seen, so that gains add up over the
+        // patience: moved down with each small gain, it asked for half a second in a single
+        // period, and a vehicle at dT = 0.5 s, which gains at most 0.5 s a period, was aborted
+        // in a city block while it flew at full speed (docs/design.md §6).
         self.stalled += 1;
         if self.stalled >= self.settings.patience_periods {
             self.level = self.level.next();
@@ -190,6 +190,24 @@ mod tests {
             let level = m.observe(k / 5, 100.0 - (k % 5) as f64, false);
             assert_eq!(level, Escalation::None, "period {k}");
         }
+    }
+
+    #[test]
+    fn gains_smaller_than_the_least_one_add_up() {
+        let s = ProgressSettings::default();
+        let mut m = ProgressMonitor::new(s);
+        // 0.45 s a period, below `min_gain_s`: progress over any two periods.
+        for k in 0..100 {
+            let level = m.observe(0, 100.0 - 0.45 * k as f64, false);
+            assert_eq!(level, Escalation::None, "period {k}");
+        }
+        // Creeping at a sixteenth of the least gain a period is a stall.
+        let mut m = ProgressMonitor::new(s);
+        let creep = s.min_gain_s / 16.0;
+        let k = (0..100)
+            .find(|&k| m.observe(0, 100.0 - creep * k as f64, false) != Escalation::None)
+            .expect("escalated");
+        assert_eq!(k, s.patience_periods as usize);
     }
 
     #[test]
