@@ -5,7 +5,7 @@
 //! cells each wholly inside or wholly outside each solid ([`Cells`]). Free space is the union
 //! of the cells no solid covers, and two free cells that share a face are joined through it
 //! (the face is free: a solid on it would cover one of the two cells). A flood fill over the
-//! free cells from the start's cell ([`Reach::from_start`]) is therefore exact: a region of
+//! free cells from the start's cell ([`Reach::with`]) is therefore exact: a region of
 //! positive volume holds a point the vehicle's centre can reach by a path through free
 //! space if and only if it meets a reached cell. Cells that touch only along an edge or at a
 //! corner are not joined: the gap between them has no width.

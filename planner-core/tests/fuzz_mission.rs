@@ -25,9 +25,10 @@ const HANG_S: f64 = 2.0;
 const MAX_ERROR_CHARS: usize = MAX_PARSE_MESSAGE_CHARS + 200;
 
 /// Every mission of the repository.
-const SEEDS: [&str; 20] = [
+const SEEDS: [&str; 21] = [
     include_str!("../../missions/city-block.toml"),
     include_str!("../../missions/own-compound-obstacle.toml"),
+    include_str!("../../missions/own-dense-block.toml"),
     include_str!("../../missions/own-fenced-yard.toml"),
     include_str!("../../missions/own-light-quad.toml"),
     include_str!("../../missions/own-long-block.toml"),

@@ -105,6 +105,32 @@ missions! {
     own_three_objects => "own-three-objects",
 }
 
+/// Mission files flown without the ground's rehearsal, on onboard's defaults: their
+/// rehearsal is too slow to fly before a flight (own-dense-block's windows, searched to the
+/// node limit, take over 20 minutes: issue 14), so `host-sim fly --no-rehearsal` flies them,
+/// and they must pass and hold the goal by T.
+const NOT_REHEARSED: &[&str] = &["own-dense-block"];
+
+#[test]
+fn a_dense_block_flies_on_onboards_defaults_and_holds_the_goal_by_t() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for (index, name) in NOT_REHEARSED.iter().enumerate() {
+        let iso = Isolation::new(&format!("flyd{index}"));
+        let (run, report) = iso.fly(&format!("missions/{name}.toml"), &["--no-rehearsal"]);
+        assert_passed(&run, &report);
+        assert_eq!(report["link"]["end"], "done", "{}", report["link"]);
+        assert_eq!(report["planning"]["fallbacks"]["solids_left_out"], 0);
+        let goal = &report["verdict"]["goal"];
+        let held = goal["held_from_step"].as_u64().expect("held the goal");
+        // Before the monitor added up its gains (docs/design.md §6) onboard aborted this one
+        // at 23 s, 8 of 28 cubes seen, for no progress while it flew at full speed.
+        assert!(
+            held <= goal["latest_step"].as_u64().unwrap(),
+            "{name}: {goal}"
+        );
+    }
+}
+
 /// Mission files that show a refusal at load (line of sight, docs/design.md §12): not flown;
 /// `host-sim/tests/exit_codes.rs` checks that every command refuses them.
 const REFUSED_AT_LOAD: &[&str] = &["own-walled-face"];
@@ -120,7 +146,11 @@ fn every_mission_file_is_flown_here() {
         .filter(|name| !REFUSED_AT_LOAD.contains(&name.as_str()))
         .collect();
     files.sort();
-    let mut flown: Vec<String> = FLOWN.iter().map(|s| (*s).to_owned()).collect();
+    let mut flown: Vec<String> = FLOWN
+        .iter()
+        .chain(NOT_REHEARSED)
+        .map(|s| (*s).to_owned())
+        .collect();
     flown.sort();
     assert_eq!(
         files, flown,
