@@ -374,7 +374,7 @@ fn long_solves(iso: &Isolated) -> onboard::config::Settings {
 #[test]
 fn real_time_setpoints_keep_coming_during_a_long_solve() {
     let iso = Isolated::new("stream");
-    let m = mission("paper-two-objects");
+    let m = mission("city-block");
     let s = long_solves(&iso);
     let interval = s.setpoint_interval;
     let onboard = Onboard::start(s, Some(m.clone()), || {});
