@@ -31,10 +31,16 @@ fn a_planner_killed_mid_flight_leaves_the_vehicle_holding_and_a_restarted_one_re
             (kill_s..=kill_s + 0.5 + 0.021).contains(&first),
             "{failsafe}"
         );
-        // Braking from flight speed, then holding: the vehicle stays near the hold point.
+        // Braking from flight speed, then holding: no farther from the hold point than
+        // braking from top speed at full thrust takes, drag left out (10.8 m here; 9.6 m was
+        // measured at 24 s once the planner flew the face faster, stop 18).
+        let m = Mission::load(format!("{ROOT}/{SIDE}")).unwrap();
+        let d = &m.dynamics;
+        let v = d.velocity_mps.max.x;
+        let braking_m = v * v / (2.0 * d.input_n.max.x.min(-d.input_n.min.x) / d.mass_kg);
         assert!(
-            failsafe["max_excursion_m"].as_f64().unwrap() < 8.0,
-            "{failsafe}"
+            failsafe["max_excursion_m"].as_f64().unwrap() < braking_m,
+            "{failsafe}: braking from top speed takes {braking_m:.1} m"
         );
         assert_passed(&run, &report);
         // The restarted planner resumes from the journal of the pictures the flight
