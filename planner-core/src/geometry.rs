@@ -240,6 +240,11 @@ impl Cuboid {
         (0..3).all(|i| p[i] >= self.min[i] && p[i] <= self.max[i])
     }
 
+    /// True when the closed cuboids share a point (touching counts).
+    pub fn meets(&self, other: &Cuboid) -> bool {
+        (0..3).all(|i| self.min[i] <= other.max[i] && other.min[i] <= self.max[i])
+    }
+
     /// True when `other` lies wholly inside this cuboid (boundary included).
     pub fn encloses(&self, other: &Cuboid) -> bool {
         self.contains_closed(&other.min) && self.contains_closed(&other.max)

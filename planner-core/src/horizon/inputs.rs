@@ -87,8 +87,11 @@ impl Horizon {
         let tube = &self.tube;
         let meets = |s: &Cuboid| {
             tube.windows(2).any(|b| {
-                let (lo, hi) = (b[0].min.inf(&b[1].min), b[0].max.sup(&b[1].max));
-                (0..3).all(|i| s.min[i] <= hi[i] && lo[i] <= s.max[i])
+                let hull = Cuboid {
+                    min: b[0].min.inf(&b[1].min),
+                    max: b[0].max.sup(&b[1].max),
+                };
+                hull.meets(s)
             })
         };
         let p = state.position_m;
@@ -97,15 +100,21 @@ impl Horizon {
         self.by_distance
             .sort_unstable_by(|&a, &b| solids[a].distance(&p).total_cmp(&solids[b].distance(&p)));
         self.obstacles.clear();
-        self.obstacles.extend(
-            self.by_distance
-                .iter()
-                .map(|&i| solids[i])
-                .filter(|s| meets(s))
-                .take(self.windows.obstacle_slots()),
-        );
-        let in_reach = solids.iter().filter(|s| meets(s)).count();
-        in_reach - self.obstacles.len()
+        let slots = self.windows.obstacle_slots();
+        let mut left_out = 0;
+        for s in self
+            .by_distance
+            .iter()
+            .map(|&i| solids[i])
+            .filter(|s| meets(s))
+        {
+            if self.obstacles.len() < slots {
+                self.obstacles.push(s);
+            } else {
+                left_out += 1;
+            }
+        }
+        left_out
     }
 
     /// The aim of each step (eq `PEP`): where the travel model would be `t dT` from now,
@@ -180,7 +189,6 @@ impl Horizon {
         }
     }
 
-    /// A plan that brakes to rest as hard as the bounds allow, then holds.
     /// Where braking as hard as the bounds allow brings `state` to rest (within the window's
     /// steps).
     pub(super) fn stopping_point(&self, state: &State) -> Point {

@@ -544,6 +544,7 @@ impl Horizon {
         self.trust_m
     }
 
+    /// A plan that brakes to rest as hard as the bounds allow, then holds.
     fn brake(&mut self, state: &State) {
         let d = self.dynamics;
         let mut x = *state;

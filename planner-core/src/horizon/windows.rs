@@ -256,11 +256,6 @@ mod tests {
     use crate::geometry::Point;
     use proptest::prelude::*;
 
-    /// Closed boxes that share a point.
-    fn meets(a: &Cuboid, b: &Cuboid) -> bool {
-        (0..3).all(|i| a.min[i] <= b.max[i] && b.min[i] <= a.max[i])
-    }
-
     /// Boxes with integer corners in `[0, 10]`, 1 to 4 m on a side.
     fn boxes() -> impl Strategy<Value = Vec<Cuboid>> {
         let one = (
@@ -299,7 +294,7 @@ mod tests {
         fn a_solid_within_reach_of_a_point_is_counted(solids in boxes(), p in (-3.0..13.0f64, -3.0..13.0f64, -3.0..13.0f64)) {
             let (p, reach) = (Point::new(p.0, p.1, p.2), Vector3::new(2.5, 1.5, 3.0));
             let around = Cuboid { min: p - reach, max: p + reach };
-            let near = solids.iter().filter(|s| meets(s, &around)).count();
+            let near = solids.iter().filter(|s| s.meets(&around)).count();
             prop_assert!(near <= most_in_reach(&solids, &reach));
         }
 

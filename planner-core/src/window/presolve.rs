@@ -94,9 +94,7 @@ impl Layout {
                 let visits = &self.targets[k].visits;
                 let meets = |t: usize| {
                     let b = &boxes[t];
-                    let meets =
-                        (0..3).all(|i| b.min[i] <= region.max[i] && region.min[i] <= b.max[i]);
-                    meets && bounds(miqp, visits[t - 1]).1 > 0.5
+                    b.meets(region) && bounds(miqp, visits[t - 1]).1 > 0.5
                 };
                 // The steps of a visit; held, of an entry, inside at every step from it on.
                 let allowed = |t: &usize| match held {
