@@ -73,6 +73,28 @@ impl Escalation {
         }
     }
 
+    /// Its code in onboard's status (`PlannerStatus::escalation`): 0 to 3 in order.
+    pub fn code(self) -> u8 {
+        match self {
+            Escalation::None => 0,
+            Escalation::TimePriceRaised => 1,
+            Escalation::LookAheadRaised => 2,
+            Escalation::Aborted => 3,
+        }
+    }
+
+    /// The level of a status code ([`Escalation::code`]); `None` for an unknown one.
+    pub fn from_code(code: u8) -> Option<Self> {
+        [
+            Escalation::None,
+            Escalation::TimePriceRaised,
+            Escalation::LookAheadRaised,
+            Escalation::Aborted,
+        ]
+        .into_iter()
+        .find(|e| e.code() == code)
+    }
+
     /// A short name, for logs and reports.
     pub fn name(self) -> &'static str {
         match self {
@@ -190,6 +212,17 @@ mod tests {
             let level = m.observe(k / 5, 100.0 - (k % 5) as f64, false);
             assert_eq!(level, Escalation::None, "period {k}");
         }
+    }
+
+    #[test]
+    fn each_level_has_its_own_status_code_and_back() {
+        let mut level = Escalation::None;
+        for code in 0..4 {
+            assert_eq!(level.code(), code);
+            assert_eq!(Escalation::from_code(code), Some(level));
+            level = level.next();
+        }
+        assert_eq!(Escalation::from_code(4), None);
     }
 
     #[test]

@@ -50,12 +50,8 @@ impl FlownFlight {
                 window_error: Some(s.window_error == 1),
                 solids_left_out: Some(usize::from(s.solids_left_out)),
                 solids: Some(usize::from(s.solids_in_window)),
-                escalation: match s.escalation {
-                    0 => Escalation::None,
-                    1 => Escalation::TimePriceRaised,
-                    2 => Escalation::LookAheadRaised,
-                    _ => Escalation::Aborted,
-                },
+                // An unknown code is counted as the highest level.
+                escalation: Escalation::from_code(s.escalation).unwrap_or(Escalation::Aborted),
             });
         }
         let misses = self.statuses.iter().map(|s| s.deadline_misses).max();

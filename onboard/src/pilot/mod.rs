@@ -661,12 +661,7 @@ impl Pilot {
             fallbacks: self.fallbacks,
             pictures_owed: self.shutter.queued() as u32,
             pictures_refused: self.shutter.refused(),
-            escalation: match report.map_or(Escalation::None, |r| r.escalation) {
-                Escalation::None => 0,
-                Escalation::TimePriceRaised => 1,
-                Escalation::LookAheadRaised => 2,
-                Escalation::Aborted => 3,
-            },
+            escalation: report.map_or(Escalation::None, |r| r.escalation).code(),
             planned_from_plan: u8::from(period.is_some_and(|p| p.from_plan)),
             window_error: u8::from(report.is_some_and(|r| r.window_error)),
             solids_in_window: report
