@@ -120,10 +120,10 @@ fn starting_at(mission: &Mission, state: &State) -> Option<Mission> {
     let bounds = &mission.dynamics.velocity_mps;
     let position = e.nearest_point(&state.position_m);
     let mut spec = mission.spec().clone();
-    spec.start = StartSpec {
+    spec.start = Some(StartSpec {
         position_m: position.into(),
         velocity_mps: bounds.clamp(&state.velocity_mps).into(),
-    };
+    });
     Mission::new(spec).ok()
 }
 

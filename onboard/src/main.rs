@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use onboard::config::{Cli, Settings};
 use onboard::runner::Runner;
-use planner_core::mission::Mission;
+use planner_core::mission::{LoadError, Mission};
 
 fn main() -> ExitCode {
     if let Err(e) = searchplan_link::signals::install() {
@@ -20,7 +20,10 @@ fn main() -> ExitCode {
         }
     };
     let mission = match &settings.mission {
-        Some(path) => match Mission::load(path) {
+        Some(path) => match Mission::load(path).and_then(|m| {
+            m.one_vehicle().map_err(LoadError::Invalid)?;
+            Ok(m)
+        }) {
             Ok(m) => Some(m),
             Err(e) => {
                 eprintln!("onboard: {}: {e}", path.display());

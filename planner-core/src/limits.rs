@@ -16,6 +16,10 @@ pub const MAX_OBSTACLE_PARTS: usize = 4;
 pub const MAX_OBSTACLE_BOXES: usize = 64;
 /// Solid cuboids in one mission: every obstacle part and every object of interest.
 pub const MAX_SOLIDS: usize = MAX_OBSTACLE_BOXES + MAX_OBJECTS;
+/// Vehicles of one fleet (docs/design.md §16).
+pub const MAX_VEHICLES: usize = 8;
+/// Cells a fleet's goal region is cut into, one per vehicle at least (docs/design.md §16).
+pub const MAX_GOAL_CELLS: usize = 2 * MAX_VEHICLES;
 /// Faces searched on one object (a cuboid has six).
 pub const MAX_FACES: usize = 6;
 /// Zones built around one object (the paper's evaluation uses three).

@@ -579,6 +579,9 @@ impl Pilot {
             Ok(m) => m,
             Err(e) => return refuse(e.to_string()),
         };
+        if let Err(e) = mission.one_vehicle() {
+            return refuse(e.to_string());
+        }
         let reply = UploadReply::accept(frame.id, mission.name());
         match self.last_good {
             Some(state) => match self.start(&mission, &state) {

@@ -224,6 +224,44 @@ pub enum Problem {
         /// The mission horizon.
         horizon: u16,
     },
+    /// Neither `[start]` nor `[[vehicles]]`.
+    #[error("missing: give [start] for one vehicle or [[vehicles]] for a fleet")]
+    NoStart,
+    /// Both `[start]` and `[[vehicles]]`.
+    #[error("give [start] for one vehicle or [[vehicles]] for a fleet, not both")]
+    StartTwice,
+    /// A fleet given to one vehicle's planner.
+    #[error("a fleet of {0} vehicles: one vehicle flies one share of it, as `host-sim` splits it")]
+    Fleet(u8),
+    /// A second vehicle of the fleet with this name.
+    #[error("`{0}` names two vehicles")]
+    DuplicateName(Name),
+    /// A start closer to another vehicle's than the separation plus the safety margin.
+    #[error(
+        "{} m from `{other}`'s start, closer than separation_m plus the safety margin",
+        Num(f64::from(*distance_m))
+    )]
+    TooClose {
+        /// The other vehicle.
+        other: Name,
+        /// The distance between the two starts, metres (to a message's precision: the
+        /// error stays small enough to return by value).
+        distance_m: f32,
+    },
+    /// The goal region cannot hold every vehicle of the fleet in its own cell, the cells
+    /// the separation plus the safety margin apart, each with a free point reachable from
+    /// the starts.
+    #[error(
+        "cannot hold {vehicles} vehicles {} m apart (separation_m plus the safety margin), \
+         each in its own free and reachable part of the region",
+        Num(*separation_m)
+    )]
+    GoalTooSmall {
+        /// The fleet's size.
+        vehicles: u8,
+        /// The separation plus the safety margin, metres.
+        separation_m: f64,
+    },
     /// Both weights are zero: nothing to optimise.
     #[error("w_time and w_energy are both zero")]
     NoObjective,

@@ -9,22 +9,25 @@
 
 #[cfg(feature = "serde")]
 mod bounded;
+mod checks;
 mod error;
 #[cfg(feature = "std")]
 mod file;
+mod fleet;
 pub mod spec;
 #[cfg(feature = "serde")]
 mod upload;
 
 use heapless::Vec;
-use nalgebra::Vector3;
 
+use checks::{cuboid, finite, in_range, non_negative, positive};
 pub use error::{FieldPath, MissionError, Problem};
 #[cfg(feature = "std")]
 pub use file::LoadError;
+pub use fleet::Member;
 pub use spec::{
-    BoxSpec, CameraSpec, FlightPlanSpec, GoalSpec, MissionSpec, Name, ObjectSpec, ObjectiveSpec,
-    ObstacleSpec, StartSpec, VehicleSpec, FLIGHT_PLAN_VERSION,
+    BoxSpec, CameraSpec, FlightPlanSpec, GoalSpec, MemberSpec, MissionSpec, Name, ObjectSpec,
+    ObjectiveSpec, ObstacleSpec, StartSpec, VehicleSpec, FLIGHT_PLAN_VERSION,
 };
 #[cfg(feature = "serde")]
 pub use upload::UploadError;
@@ -32,9 +35,10 @@ pub use upload::UploadError;
 use crate::camera::Camera;
 use crate::dynamics::{Bounds3, Dynamics, State};
 use crate::free_space::Reach;
-use crate::geometry::{Compound, Cuboid, CuboidError, FaceDir, Point};
+use crate::geometry::{Compound, Cuboid, FaceDir};
 use crate::limits::{
-    MAX_FACES, MAX_HORIZON_STEPS, MAX_OBSTACLE_BOXES, MAX_OBSTACLE_PARTS, MAX_SOLIDS, MAX_ZONES,
+    MAX_FACES, MAX_GOAL_CELLS, MAX_HORIZON_STEPS, MAX_OBSTACLE_BOXES, MAX_OBSTACLE_PARTS,
+    MAX_SOLIDS, MAX_VEHICLES, MAX_ZONES,
 };
 use crate::zones::{quantised_specs, Zone, ZoneBuilder, ZoneError, ZoneIndex, ZoneSpec};
 
@@ -108,8 +112,16 @@ pub struct Mission {
     pub objects: Vec<ObjectOfInterest, { crate::limits::MAX_OBJECTS }>,
     /// Obstacles.
     pub obstacles: Vec<Obstacle, { crate::limits::MAX_OBSTACLES }>,
-    /// The initial state `x_0`.
+    /// The initial state `x_0`: the first vehicle's, in a fleet.
     pub start: State,
+    /// The vehicles, with their starts (one for a `[start]` mission, docs/design.md §16).
+    pub fleet: Vec<Member, MAX_VEHICLES>,
+    /// The least distance between two vehicles' centres, metres.
+    pub separation_m: f64,
+    /// A fleet's goal region cut into cells [`Mission::planned_separation_m`] apart, each
+    /// free and reachable,
+    /// at least one per vehicle; only the region itself for one vehicle.
+    pub goal_cells: Vec<Cuboid, MAX_GOAL_CELLS>,
     /// The goal.
     pub goal: Goal,
     /// Objective weights.
@@ -231,27 +243,6 @@ impl Mission {
             check_zones(i, object, &builder, &zone_specs, &sight_names)?;
         }
 
-        let start = State {
-            position_m: finite_point("start.position_m", &s.start.position_m)?,
-            velocity_mps: finite_point("start.velocity_mps", &s.start.velocity_mps)?,
-        };
-        if !envelope.contains_closed(&start.position_m) {
-            return Err(MissionError::at(
-                "start.position_m",
-                Problem::OutsideEnvelope,
-            ));
-        }
-        if !dynamics.velocity_mps.contains(&start.velocity_mps) {
-            let value = start.velocity_mps.amax();
-            return Err(MissionError::at(
-                "start.velocity_mps",
-                Problem::OutOfRange {
-                    value,
-                    min: -v.speed_max_mps,
-                    max: v.speed_max_mps,
-                },
-            ));
-        }
         // What the vehicle's centre must stay out of (O_1, O_2), with the solids' names.
         let clearance = v.radius_m + v.safety_margin_m;
         let mut solids: Vec<Cuboid, MAX_SOLIDS> = Vec::new();
@@ -261,12 +252,11 @@ impl Mission {
             let _ = solids.push(c.inflated(clearance));
             let _ = names.push(name.clone());
         }
-        if let Some(i) = solids.iter().position(|c| c.contains(&start.position_m)) {
-            return Err(MissionError::at(
-                "start.position_m",
-                Problem::InsideObstacle(names[i].clone()),
-            ));
-        }
+        let separation_m = fleet::separation(s, &world, v.radius_m, v.safety_margin_m)?;
+        // What plans keep: the separation and the margin kept from solids (docs §16).
+        let keep_m = separation_m + v.safety_margin_m;
+        let fleet = fleet::members(s, &envelope, &dynamics, (&solids, &names), keep_m)?;
+        let start = fleet[0].start;
 
         let region = cuboid(
             "goal",
@@ -299,9 +289,21 @@ impl Mission {
             return Err(MissionError::at("goal", problem));
         }
         // Free, and reachable from the start through free space (docs/design.md §14).
+        let mut goal_cells = fleet::goal_cells(&reachable, fleet.len(), keep_m);
         Reach::with(&start.position_m, &envelope, &solids, |reach| {
             if !reach.reaches(&reachable) {
                 return Err(MissionError::at("goal", Problem::Unreachable));
+            }
+            fleet::check_reach(&fleet, reach)?;
+            goal_cells.retain(|c| c.free_point(&solids).is_some() && reach.reaches(c));
+            if goal_cells.len() < fleet.len() {
+                return Err(MissionError::at(
+                    "goal",
+                    Problem::GoalTooSmall {
+                        vehicles: fleet.len() as u8,
+                        separation_m: keep_m,
+                    },
+                ));
             }
             for (i, object) in objects.iter().enumerate() {
                 let builder = zone_builder(object, &camera, &envelope, &sight);
@@ -352,6 +354,9 @@ impl Mission {
             objects,
             obstacles,
             start,
+            fleet,
+            separation_m,
+            goal_cells,
             goal: Goal {
                 region,
                 earliest_step: earliest,
@@ -381,6 +386,25 @@ impl Mission {
         let mut spec = self.spec.clone();
         spec.flight_plan = plan;
         Mission::new(spec)
+    }
+
+    /// Why one vehicle cannot fly this mission as it is: it lists a fleet, whose work
+    /// `fleet::split` shares out first (docs/design.md §16).
+    pub fn one_vehicle(&self) -> Result<&Self, MissionError> {
+        if self.fleet.len() > 1 {
+            return Err(MissionError::at(
+                "vehicles",
+                Problem::Fleet(self.fleet.len() as u8),
+            ));
+        }
+        Ok(self)
+    }
+
+    /// The distance a fleet's plans keep between two vehicles: [`Mission::separation_m`],
+    /// which the judge holds them to, and the safety margin the planner keeps from solids
+    /// beyond what the judge holds it to, for the tracking error (docs/design.md §16).
+    pub fn planned_separation_m(&self) -> f64 {
+        self.separation_m + self.safety_margin_m
     }
 
     /// The mission's name.
@@ -725,65 +749,4 @@ fn zone_error(field: impl core::fmt::Display, e: ZoneError) -> MissionError {
             MissionError::at(field, Problem::Capacity { limit, max })
         }
     }
-}
-
-fn finite(field: impl core::fmt::Display, v: f64) -> Result<f64, MissionError> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(MissionError::at(field, Problem::NotFinite))
-    }
-}
-
-fn positive(field: impl core::fmt::Display, v: f64) -> Result<f64, MissionError> {
-    let v = finite(&field, v)?;
-    if v > 0.0 {
-        Ok(v)
-    } else {
-        Err(MissionError::at(field, Problem::NotPositive(v)))
-    }
-}
-
-fn non_negative(field: impl core::fmt::Display, v: f64) -> Result<f64, MissionError> {
-    let v = finite(&field, v)?;
-    if v >= 0.0 {
-        Ok(v)
-    } else {
-        Err(MissionError::at(field, Problem::Negative(v)))
-    }
-}
-
-fn in_range(
-    field: impl core::fmt::Display,
-    v: f64,
-    min: f64,
-    max: f64,
-) -> Result<f64, MissionError> {
-    let value = finite(&field, v)?;
-    if (min..=max).contains(&value) {
-        Ok(value)
-    } else {
-        Err(MissionError::at(
-            field,
-            Problem::OutOfRange { value, min, max },
-        ))
-    }
-}
-
-fn finite_point(field: impl core::fmt::Display, p: &[f64; 3]) -> Result<Point, MissionError> {
-    if p.iter().all(|c| c.is_finite()) {
-        Ok(Vector3::from(*p))
-    } else {
-        Err(MissionError::at(field, Problem::NotFinite))
-    }
-}
-
-fn cuboid(field: impl core::fmt::Display, b: &BoxSpec) -> Result<Cuboid, MissionError> {
-    Cuboid::new(Vector3::from(b.min), Vector3::from(b.max)).map_err(|e| {
-        let problem = match e {
-            CuboidError::NotFinite => Problem::NotFinite,
-            CuboidError::Empty(axis) => Problem::EmptyBox(axis),
-        };
-        MissionError::at(field, problem)
-    })
 }

@@ -8,7 +8,8 @@ use heapless::{String, Vec};
 use crate::dynamics::Discretisation;
 use crate::geometry::FaceDir;
 use crate::limits::{
-    MAX_FACES, MAX_NAME_BYTES, MAX_OBJECTS, MAX_OBSTACLES, MAX_OBSTACLE_PARTS, MAX_ZONES,
+    MAX_FACES, MAX_NAME_BYTES, MAX_OBJECTS, MAX_OBSTACLES, MAX_OBSTACLE_PARTS, MAX_VEHICLES,
+    MAX_ZONES,
 };
 use crate::travel::Pricing;
 use crate::zones::ZoneSpec;
@@ -35,6 +36,11 @@ mod de {
         d: D,
     ) -> Result<Vec<ObstacleSpec, MAX_OBSTACLES>, D::Error> {
         bounded::vec(d, "MAX_OBSTACLES")
+    }
+    pub fn vehicles<'de, D: Deserializer<'de>>(
+        d: D,
+    ) -> Result<Vec<MemberSpec, MAX_VEHICLES>, D::Error> {
+        bounded::vec(d, "MAX_VEHICLES")
     }
     pub fn parts<'de, D: Deserializer<'de>>(
         d: D,
@@ -68,6 +74,11 @@ pub struct MissionSpec {
     pub name: Name,
     /// Mission horizon `T`, steps of `dT`.
     pub horizon_steps: u16,
+    /// The least distance between the centres of two vehicles of a fleet, metres, that the
+    /// judge accepts; two vehicle radii and the safety margin when left out. Plans keep the
+    /// safety margin more (docs/design.md §16).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub separation_m: Option<f64>,
     /// The world box every position must stay in.
     pub world: BoxSpec,
     /// The vehicle model (eq `agent_dynamics` and its bounds).
@@ -80,8 +91,13 @@ pub struct MissionSpec {
     /// Obstacles to avoid.
     #[cfg_attr(feature = "serde", serde(default, deserialize_with = "de::obstacles"))]
     pub obstacles: Vec<ObstacleSpec, MAX_OBSTACLES>,
-    /// The initial state `x_0`.
-    pub start: StartSpec,
+    /// The initial state `x_0` of a mission flown by one vehicle.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub start: Option<StartSpec>,
+    /// A fleet, in place of [`MissionSpec::start`]: every vehicle with its name and start
+    /// (docs/design.md §16).
+    #[cfg_attr(feature = "serde", serde(default, deserialize_with = "de::vehicles"))]
+    pub vehicles: Vec<MemberSpec, MAX_VEHICLES>,
     /// The goal region `G` (eqs G_1..G_3).
     pub goal: GoalSpec,
     /// The weights of eq `SAR_objective`.
@@ -214,6 +230,31 @@ pub struct StartSpec {
     /// Velocity, metres per second (at rest when left out).
     #[cfg_attr(feature = "serde", serde(default))]
     pub velocity_mps: [f64; 3],
+}
+
+/// One vehicle of a fleet: its name and its initial state `x_0`.
+#[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
+pub struct MemberSpec {
+    /// Its name, used for its onboard's prefix and output folder.
+    #[cfg_attr(feature = "serde", serde(deserialize_with = "de::name"))]
+    pub name: Name,
+    /// Position, metres.
+    pub position_m: [f64; 3],
+    /// Velocity, metres per second (at rest when left out).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub velocity_mps: [f64; 3],
+}
+
+impl MemberSpec {
+    /// Its start, as [`MissionSpec::start`] would give it.
+    pub fn start(&self) -> StartSpec {
+        StartSpec {
+            position_m: self.position_m,
+            velocity_mps: self.velocity_mps,
+        }
+    }
 }
 
 /// The goal region `G` and the window `[tau, T]` it must be reached in (eqs G_1..G_3).
