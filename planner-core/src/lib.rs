@@ -50,6 +50,8 @@ pub mod visibility;
 pub mod zones;
 
 #[cfg(feature = "std")]
+pub mod fleet;
+#[cfg(feature = "std")]
 pub mod route;
 
 #[cfg(feature = "solver")]
