@@ -254,17 +254,23 @@ pub struct GoalVerdict {
     pub held_by_deadline: bool,
 }
 
+/// The coverage of every face of `mission`'s objects by the camera shots among `samples`,
+/// in any order and from any number of vehicles (a fleet's union of pictures).
+pub fn judge_coverage(mission: &Mission, samples: &[Sample]) -> Vec<ObjectVerdict> {
+    mission
+        .objects
+        .iter()
+        .map(|o| judge_object(&mission.camera, o, samples, mission.sight_solids()))
+        .collect()
+}
+
 /// Judges `trajectory` flown on `mission`.
 pub fn judge(mission: &Mission, trajectory: &Trajectory) -> Verdict {
     let samples = &trajectory.samples;
     let dt = mission.dynamics.dt_s;
     let step_of = |t: f64| (t / dt).round().max(0.0) as u32;
 
-    let objects: Vec<ObjectVerdict> = mission
-        .objects
-        .iter()
-        .map(|o| judge_object(&mission.camera, o, samples, mission.sight_solids()))
-        .collect();
+    let objects = judge_coverage(mission, samples);
     let all_faces_searched = objects.iter().all(|o| o.searched);
     let min_p_detect = objects
         .iter()

@@ -7,12 +7,14 @@
 //!   onboard process.
 //! - [`judge`], [`trajectory`], [`plots`]: what a flight is judged and drawn from;
 //!   [`report`]: the [`report::Report`] every flight is reported with (`report.json`).
+//! - [`fleet`]: a fleet's search shared out, its vehicles planned or flown, judged as one.
 //! - [`reference`]: `host-sim plan --reference`, Program P2 over the whole horizon, by our
 //!   branch-and-bound or by [`scip`].
 
 pub mod controller;
 pub mod disturbance;
 pub mod fc;
+pub mod fleet;
 pub mod fly;
 pub mod judge;
 pub mod nominal;

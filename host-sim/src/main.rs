@@ -292,6 +292,10 @@ fn run(cli: Cli) -> Exit {
                 Err(code) => return code,
             };
             let out = out.unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
+            if reference && mission.fleet.len() > 1 {
+                eprintln!("host-sim: --reference plans one vehicle, not a fleet");
+                return Exit::Refused;
+            }
             if reference {
                 let settings = planner_core::reference::MinTimeSettings::for_mission(&mission);
                 let summary = host_sim::reference::run(&mission, &settings, solver, &out);
@@ -320,6 +324,13 @@ fn run(cli: Cli) -> Exit {
                 settings.max_steps = steps;
             }
             settings.rehearse = !no_rehearsal;
+            if mission.fleet.len() > 1 {
+                if export_qgc.is_some() {
+                    eprintln!("host-sim: --export-qgc writes one vehicle's plan, not a fleet's");
+                    return Exit::Refused;
+                }
+                return fleet_done(host_sim::fleet::plan(&mission, &settings), &mission, &out);
+            }
             printed(
                 plan(
                     &mission,
@@ -384,6 +395,36 @@ fn plan(
 }
 
 /// Prints a planned flight's summary and where its files are, or the error.
+/// Writes and prints a fleet's flights; the exit code of its verdict.
+fn fleet_done(
+    result: Result<
+        (host_sim::fleet::FleetReport, Vec<host_sim::fleet::Flown>),
+        host_sim::fleet::FleetError,
+    >,
+    mission: &Mission,
+    out: &std::path::Path,
+) -> Exit {
+    let written = result
+        .map_err(|e| e.to_string())
+        .and_then(|(report, flown)| {
+            report
+                .write(out, mission, &flown)
+                .map_err(|e| e.to_string())?;
+            Ok(report)
+        });
+    match written {
+        Ok(report) => {
+            print!("{}", report.summary());
+            println!("  written to {}", out.display());
+            Exit::of_verdict(report.passed)
+        }
+        Err(e) => {
+            eprintln!("host-sim: {e}");
+            Exit::CannotFly
+        }
+    }
+}
+
 fn printed(
     summary: Result<(String, Exit), Box<dyn std::error::Error>>,
     out: &std::path::Path,
@@ -464,6 +505,24 @@ fn fly_command(args: FlyArgs) -> Exit {
     if let Err(e) = options.link().0.iceoryx_config() {
         eprintln!("host-sim: {e}");
         return Exit::Refused;
+    }
+    if mission.fleet.len() > 1 {
+        if args.connect || args.link != host_sim::fly::LinkKind::Iceoryx2 {
+            eprintln!(
+                "host-sim: a fleet flies child onboards over iceoryx2, one per vehicle: \
+                 --connect and --link mavlink fly one vehicle"
+            );
+            return Exit::Refused;
+        }
+        let out = args
+            .out
+            .unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
+        let rehearse = (!args.no_rehearsal).then_some(args.max_nodes);
+        return fleet_done(
+            host_sim::fleet::fly(&mission, &options, rehearse),
+            &mission,
+            &out,
+        );
     }
     let rehearsal = if args.no_rehearsal {
         None

@@ -8,10 +8,12 @@
 use std::time::Duration;
 
 use planner_core::bnb::StdClock;
-use planner_core::horizon::{look_direction, Horizon, HorizonSettings, PlanError, StepReport};
+use planner_core::horizon::{
+    look_direction, plan_flight, Horizon, HorizonSettings, PlanError, StepReport,
+};
 use planner_core::mission::Mission;
 use planner_core::rehearsal::{choose, Choice, AT_REST_MPS};
-use planner_core::route::{plan_route, Route};
+use planner_core::route::{Route, Searched};
 
 use crate::report::{PeriodFigures, Planning, RehearsalFigures, Report};
 use crate::trajectory::{CameraShot, Sample, Trajectory};
@@ -78,8 +80,11 @@ pub fn fly(
             Some((choice, wall_s)),
         )
     } else {
-        let route = plan_route(mission).map_err(PlanError::Route)?;
-        (route, settings.horizon, None)
+        // As onboard flies it: the flight plan the mission carries, if any.
+        let (route, horizon_settings) =
+            plan_flight(mission, &settings.horizon, &Searched::default())
+                .map_err(PlanError::Route)?;
+        (route, horizon_settings, None)
     };
     let mut horizon =
         Horizon::new(mission, route.clone(), horizon_settings).map_err(PlanError::Horizon)?;

@@ -25,8 +25,12 @@ const HANG_S: f64 = 2.0;
 const MAX_ERROR_CHARS: usize = MAX_PARSE_MESSAGE_CHARS + 200;
 
 /// Every mission of the repository.
-const SEEDS: [&str; 21] = [
+const SEEDS: [&str; 25] = [
     include_str!("../../missions/city-block.toml"),
+    include_str!("../../missions/fleet-q09.toml"),
+    include_str!("../../missions/fleet-two-objects.toml"),
+    include_str!("../../missions/own-fleet-city-block.toml"),
+    include_str!("../../missions/own-fleet-three-objects.toml"),
     include_str!("../../missions/own-compound-obstacle.toml"),
     include_str!("../../missions/own-dense-block.toml"),
     include_str!("../../missions/own-fenced-yard.toml"),

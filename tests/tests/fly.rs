@@ -135,6 +135,46 @@ fn a_dense_block_flies_on_onboards_defaults_and_holds_the_goal_by_t() {
 /// `host-sim/tests/exit_codes.rs` checks that every command refuses them.
 const REFUSED_AT_LOAD: &[&str] = &["own-walled-face"];
 
+/// Fleet missions (docs/design.md §16), flown with `host-sim fly` as one run of several
+/// onboards, with these arguments: every vehicle passes, every face is searched on the union
+/// of the pictures and the vehicles keep their separation (`tests/fleet.rs` checks one fleet
+/// from its files). The city block's shares are not rehearsed: one share's rehearsal ran
+/// over 10 minutes (issue 14).
+const FLEETS: &[(&str, &[&str])] = &[
+    ("fleet-q09", &[]),
+    ("fleet-two-objects", &["--wind", "8,0,0"]),
+    ("own-fleet-city-block", &["--no-rehearsal"]),
+    ("own-fleet-three-objects", &[]),
+];
+
+#[test]
+fn every_fleet_flies_and_passes_as_one() {
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    for (index, (name, args)) in FLEETS.iter().enumerate() {
+        let iso = Isolation::new(&format!("fleet{index}"));
+        let (run, report) = iso.fly(&format!("missions/{name}.toml"), args);
+        assert!(
+            run.status.success(),
+            "{name}: {}\n{}",
+            String::from_utf8_lossy(&run.stdout),
+            report
+        );
+        assert_eq!(report["passed"], true, "{name}: {report}");
+        let least = report["least_separation"]["distance_m"].as_f64().unwrap();
+        assert!(
+            least >= report["separation_m"].as_f64().unwrap(),
+            "{name}: {report}"
+        );
+        for v in report["vehicles"].as_array().unwrap() {
+            assert_eq!(v["passed"], true, "{name}: {v}");
+        }
+        println!(
+            "{name}: makespan step {}, least separation {least:.2} m",
+            report["makespan_step"]
+        );
+    }
+}
+
 #[test]
 fn every_mission_file_is_flown_here() {
     let mut files: Vec<String> = std::fs::read_dir(format!("{ROOT}/missions"))
@@ -150,6 +190,7 @@ fn every_mission_file_is_flown_here() {
         .iter()
         .chain(NOT_REHEARSED)
         .map(|s| (*s).to_owned())
+        .chain(FLEETS.iter().map(|(name, _)| (*name).to_owned()))
         .collect();
     flown.sort();
     assert_eq!(

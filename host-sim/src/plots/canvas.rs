@@ -80,6 +80,32 @@ pub(super) struct Scene<'a> {
     /// Samples with finite time and position, in order.
     pub(super) samples: Vec<&'a Sample>,
     pub(super) goal_reached_s: Option<f64>,
+    /// The other vehicles of a fleet, by name, drawn in the scene views beside `samples`.
+    pub(super) others: Vec<(&'a str, Vec<&'a Sample>)>,
+}
+
+/// The samples with finite time and position, in order.
+fn drawable(trajectory: &Trajectory) -> Vec<&Sample> {
+    trajectory
+        .samples
+        .iter()
+        .filter(|s| s.time_s.is_finite() && s.position_m.iter().all(|v| v.is_finite()))
+        .collect()
+}
+
+/// The colour of the `i`-th vehicle's path in a scene (the first one's is [`PATH`]).
+pub(super) fn track_colour(i: usize) -> RGBColor {
+    const OTHERS: [RGBColor; 4] = [
+        RGBColor(0, 110, 220),
+        RGBColor(0, 150, 90),
+        RGBColor(200, 120, 0),
+        RGBColor(90, 90, 90),
+    ];
+    if i == 0 {
+        PATH
+    } else {
+        OTHERS[(i - 1) % OTHERS.len()]
+    }
 }
 
 impl<'a> Scene<'a> {
@@ -94,17 +120,33 @@ impl<'a> Scene<'a> {
             .zip(zones)
             .filter_map(|(object, &index)| mission.zone(object, index))
             .collect();
-        let samples = trajectory
-            .samples
-            .iter()
-            .filter(|s| s.time_s.is_finite() && s.position_m.iter().all(|v| v.is_finite()))
-            .collect();
         Self {
             mission,
             zones,
-            samples,
+            samples: drawable(trajectory),
             goal_reached_s: goal_reached_s(mission, trajectory),
+            others: Vec::new(),
         }
+    }
+
+    /// The scene of a fleet: `tracks[0]` as the one vehicle's, the others beside it.
+    pub(super) fn fleet(mission: &'a Mission, tracks: &[(&'a str, &'a Trajectory)]) -> Self {
+        let empty: &[(&str, &Trajectory)] = &[];
+        let (first, rest) = tracks
+            .split_first()
+            .map_or((None, empty), |(f, r)| (Some(f), r));
+        Self {
+            mission,
+            zones: Vec::new(),
+            samples: first.map(|(_, t)| drawable(t)).unwrap_or_default(),
+            goal_reached_s: None,
+            others: rest.iter().map(|(n, t)| (*n, drawable(t))).collect(),
+        }
+    }
+
+    /// Every vehicle's samples, the first one's first.
+    pub(super) fn tracks(&self) -> impl Iterator<Item = &[&'a Sample]> {
+        std::iter::once(&self.samples[..]).chain(self.others.iter().map(|(_, s)| &s[..]))
     }
 
     pub(super) fn title(&self, what: &str) -> String {

@@ -85,6 +85,31 @@ pub fn write_plots(
     Ok(written)
 }
 
+/// Writes the scene from above and from the side of a fleet's flights on `mission` into
+/// `dir`, every vehicle's path in its own colour (`tracks`: name and samples, in the fleet's
+/// order), and returns the paths written.
+pub fn write_fleet_scenes(
+    dir: &Path,
+    mission: &Mission,
+    tracks: &[(&str, &Trajectory)],
+) -> io::Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir)?;
+    let scene = Scene::fleet(mission, tracks);
+    let mut written = Vec::new();
+    for figure in [Figure::SceneTop, Figure::SceneSide] {
+        let mut svg = String::new();
+        match figure {
+            Figure::SceneTop => scene::scene_top(&mut svg, &scene),
+            _ => scene::scene_side(&mut svg, &scene),
+        }
+        .map_err(|e| io::Error::other(format!("plotting {}: {e}", figure.file_name())))?;
+        let path = dir.join(figure.file_name());
+        std::fs::write(&path, svg)?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
 /// One figure as SVG text; see [`write_plots`] for `zones`.
 pub fn render_svg(
     figure: Figure,

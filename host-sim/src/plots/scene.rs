@@ -8,10 +8,10 @@ use planner_core::zones::ZoneIndex;
 use plotters::prelude::*;
 
 use super::canvas::{
-    area_px, chart_builder, header, legend, plot_px, tick, zone_colour, Area, DrawResult, Scene,
-    Swatch, GOAL, GRID, HEADER_PX, INTERIOR, LABEL_FONT, LEGEND_PX, OBJECT, OBSTACLE, PANEL_FONT,
-    PANEL_HEADER_PX, PATH, SCENE_SIDE_MAX_H_PX, SCENE_SIDE_MAX_W_PX, SCENE_TOP_MAX_PX, SHOT,
-    SHOT_RADIUS_PX, START, START_RADIUS_PX, TITLE_FONT, WORLD,
+    area_px, chart_builder, header, legend, plot_px, tick, track_colour, zone_colour, Area,
+    DrawResult, Scene, Swatch, GOAL, GRID, HEADER_PX, INTERIOR, LABEL_FONT, LEGEND_PX, OBJECT,
+    OBSTACLE, PANEL_FONT, PANEL_HEADER_PX, PATH, SCENE_SIDE_MAX_H_PX, SCENE_SIDE_MAX_W_PX,
+    SCENE_TOP_MAX_PX, SHOT, SHOT_RADIUS_PX, START, START_RADIUS_PX, TITLE_FONT, WORLD,
 };
 
 /// A plane the scene is projected on: the two world axes shown, right and up.
@@ -66,8 +66,8 @@ fn scene_extent(scene: &Scene<'_>, view: View) -> [(f64, f64); 2] {
     let [lo, hi] = view.rect(&scene.mission.world);
     let mut ext = [(lo.0, hi.0), (lo.1, hi.1)];
     let points = scene
-        .samples
-        .iter()
+        .tracks()
+        .flatten()
         .map(|s| view.array(&s.position_m))
         .chain([view.point(&scene.mission.start.position_m)]);
     for (a, b) in points {
@@ -133,8 +133,21 @@ fn scene_legend(scene: &Scene<'_>) -> Vec<(Swatch, String)> {
             colour: PATH,
             dashed: false,
         },
-        "trajectory".to_owned(),
+        match scene.others.is_empty() {
+            true => "trajectory".to_owned(),
+            false => format!("{}", scene.mission.fleet[0].name),
+        },
     ));
+    for (i, (name, _)) in scene.others.iter().enumerate() {
+        let colour = track_colour(i + 1);
+        entries.push((
+            Swatch::Line {
+                colour,
+                dashed: false,
+            },
+            (*name).to_owned(),
+        ));
+    }
     let shot = Swatch::Ring {
         colour: SHOT,
         radius: SHOT_RADIUS_PX,
@@ -241,21 +254,29 @@ fn scene_panel(area: &Area<'_>, scene: &Scene<'_>, view: View) -> DrawResult {
     chart.draw_series([Rectangle::new(goal, GOAL.mix(0.15).filled())])?;
     chart.draw_series([PathElement::new(ring(goal), GOAL.stroke_width(2))])?;
 
-    let path = scene.samples.iter().map(|s| view.array(&s.position_m));
-    chart.draw_series(LineSeries::new(path, PATH.stroke_width(2)))?;
-
     // Camera triggers: a ring, with a short stroke along the optical axis as projected.
     let look_m = 0.04 * span(ext[0]).max(span(ext[1]));
-    for s in &scene.samples {
-        let Some(shot) = s.camera else { continue };
-        let p = view.array(&s.position_m);
-        let (da, db) = view.array(&shot.optical_axis);
-        let norm = shot.axis().norm();
-        if norm > 0.0 && da.hypot(db) > 0.2 * norm {
-            let tip = (p.0 + look_m * da / norm, p.1 + look_m * db / norm);
-            chart.draw_series([PathElement::new([p, tip], SHOT.stroke_width(2))])?;
+    for (i, samples) in scene.tracks().enumerate() {
+        let path = samples.iter().map(|s| view.array(&s.position_m));
+        chart.draw_series(LineSeries::new(path, track_colour(i).stroke_width(2)))?;
+        for s in samples {
+            let Some(shot) = s.camera else { continue };
+            let p = view.array(&s.position_m);
+            let (da, db) = view.array(&shot.optical_axis);
+            let norm = shot.axis().norm();
+            if norm > 0.0 && da.hypot(db) > 0.2 * norm {
+                let tip = (p.0 + look_m * da / norm, p.1 + look_m * db / norm);
+                chart.draw_series([PathElement::new([p, tip], SHOT.stroke_width(2))])?;
+            }
+            chart.draw_series([Circle::new(p, SHOT_RADIUS_PX, SHOT.stroke_width(2))])?;
         }
-        chart.draw_series([Circle::new(p, SHOT_RADIUS_PX, SHOT.stroke_width(2))])?;
+    }
+    for (_, samples) in &scene.others {
+        if let Some(first) = samples.first() {
+            let p = view.array(&first.position_m);
+            chart.draw_series([Circle::new(p, START_RADIUS_PX, START.filled())])?;
+            chart.draw_series([Circle::new(p, START_RADIUS_PX, BLACK.stroke_width(1))])?;
+        }
     }
     let start = view.point(&m.start.position_m);
     chart.draw_series([Circle::new(start, START_RADIUS_PX, START.filled())])?;
