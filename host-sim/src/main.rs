@@ -514,6 +514,12 @@ fn fly_command(args: FlyArgs) -> Exit {
             );
             return Exit::Refused;
         }
+        for own in host_sim::fleet::vehicle_options(&mission, &options) {
+            if let Err(e) = own.link().0.iceoryx_config() {
+                eprintln!("host-sim: {e}");
+                return Exit::Refused;
+            }
+        }
         let out = args
             .out
             .unwrap_or_else(|| PathBuf::from("out").join(mission.name()));

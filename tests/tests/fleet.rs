@@ -105,6 +105,26 @@ fn a_fleet_is_refused_by_onboard_and_by_a_single_link() {
     let text = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(2), "{text}");
     assert!(text.contains("vehicles: a fleet of 4 vehicles"), "{text}");
+    // A prefix the flight controller could use alone, too long once a vehicle's name is in
+    // it: refused before anything is rehearsed or flown.
+    let long = format!(
+        "sp_{}_",
+        "p".repeat(69 - 4 - iso.root.to_string_lossy().len())
+    );
+    let run = std::process::Command::new(searchplan_tests::bin("host-sim"))
+        .args(["fly", "missions/fleet-q09.toml", "--prefix", &long])
+        .arg("--root")
+        .arg(&iso.root)
+        .current_dir(ROOT)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{text}");
+    assert!(text.contains(&format!("{long}uav1_")), "{text}");
+    assert!(
+        text.contains("iceoryx2's Unix socket paths allow at most 71"),
+        "{text}"
+    );
     for args in [&["--connect"][..], &["--link", "mavlink"][..]] {
         let (run, _) = iso.fly("missions/fleet-q09.toml", args);
         let text = String::from_utf8_lossy(&run.stderr);

@@ -155,9 +155,14 @@ fn every_fleet_flies_and_passes_as_one() {
         let (run, report) = iso.fly(&format!("missions/{name}.toml"), args);
         assert!(
             run.status.success(),
-            "{name}: {}\n{}",
+            "{name}: {:?}\n{}\n{}\n{report}",
+            run.status,
             String::from_utf8_lossy(&run.stdout),
-            report
+            String::from_utf8_lossy(&run.stderr)
+                .lines()
+                .filter(|l| !l.starts_with("onboard:"))
+                .collect::<Vec<_>>()
+                .join("\n"),
         );
         assert_eq!(report["passed"], true, "{name}: {report}");
         let least = report["least_separation"]["distance_m"].as_f64().unwrap();

@@ -110,11 +110,32 @@ struct Nominal {
     rehearsal: Option<RehearsalFigures>,
 }
 
-/// A share to fly, with its launch.
+/// A share to fly, with its launch and its vehicle's options.
 struct Launch {
     share: Share,
     launch_step: u32,
     rehearsal: Option<RehearsalFigures>,
+    opts: FlyOptions,
+}
+
+/// Each vehicle's options for `host-sim fly`: `opts` with the prefix `<prefix><name>_` and
+/// the root `<root>/<index>` (a folder of its own for its onboard's mission file and
+/// journal), in the fleet's order. Check their links before anything is flown: a name too
+/// long for iceoryx2's paths is the mission's or the command line's fault.
+pub fn vehicle_options(mission: &Mission, opts: &FlyOptions) -> Vec<FlyOptions> {
+    let (link, _) = opts.link();
+    let root = link.root.unwrap_or_default();
+    mission
+        .fleet
+        .iter()
+        .enumerate()
+        .map(|(i, member)| {
+            let mut own = opts.clone();
+            own.prefix = Some(format!("{}{}_", link.prefix, member.name));
+            own.root = Some(root.join(i.to_string()));
+            own
+        })
+        .collect()
 }
 
 /// `host-sim plan` of a fleet: the search shared out, every share planned on the nominal
@@ -177,6 +198,7 @@ pub fn fly(
     let (link, own_root) = opts.link();
     let root = link.root.unwrap_or_default();
     let dt = mission.dynamics.dt_s;
+    let mut own = vehicle_options(mission, opts).into_iter();
     let launched = rehearsed
         .into_iter()
         .zip(launches)
@@ -184,16 +206,15 @@ pub fn fly(
             share: n.share,
             launch_step,
             rehearsal: n.rehearsal,
+            opts: own.next().unwrap_or_else(|| opts.clone()),
         });
     let flown = each(launched.collect(), |launch: Launch| {
         let Launch {
             share,
             launch_step,
             rehearsal,
+            opts: own,
         } = launch;
-        let mut own = opts.clone();
-        own.prefix = Some(format!("{}{}_", link.prefix, share.name));
-        own.root = Some(root.join(share.name.as_str()));
         if let Some(speed) = opts.speed {
             std::thread::sleep(Duration::from_secs_f64(f64::from(launch_step) * dt / speed));
         }
