@@ -87,23 +87,29 @@ fn a_fleet_of_two_flies_over_iceoryx2_each_under_its_own_prefix_and_passes_as_on
     assert!(least >= mission.separation_m, "{least}");
 }
 
-#[test]
-fn a_fleet_is_refused_by_onboard_and_by_a_single_link() {
-    let iso = Isolation::new("fleet-refused");
-    let run = std::process::Command::new(searchplan_tests::bin("onboard"))
-        .args([
-            "--mission",
-            "missions/fleet-q09.toml",
-            "--prefix",
-            &iso.prefix,
-        ])
+/// Runs `bin ARGS --root ROOT` from the workspace and returns its stderr; it must exit 2.
+fn refused(bin: &str, args: &[&str], root: &std::path::Path) -> String {
+    let run = std::process::Command::new(searchplan_tests::bin(bin))
+        .args(args)
         .arg("--root")
-        .arg(&iso.root)
+        .arg(root)
         .current_dir(ROOT)
         .output()
         .unwrap();
-    let text = String::from_utf8_lossy(&run.stderr);
+    let text = String::from_utf8_lossy(&run.stderr).into_owned();
     assert_eq!(run.status.code(), Some(2), "{text}");
+    text
+}
+
+#[test]
+fn a_fleet_is_refused_by_onboard_and_by_a_single_link() {
+    let iso = Isolation::new("fleet-refused");
+    let mission = "missions/fleet-q09.toml";
+    let text = refused(
+        "onboard",
+        &["--mission", mission, "--prefix", &iso.prefix],
+        &iso.root,
+    );
     assert!(text.contains("vehicles: a fleet of 4 vehicles"), "{text}");
     // A prefix the flight controller could use alone, too long once a vehicle's name is in
     // it: refused before anything is rehearsed or flown.
@@ -111,22 +117,14 @@ fn a_fleet_is_refused_by_onboard_and_by_a_single_link() {
         "sp_{}_",
         "p".repeat(69 - 4 - iso.root.to_string_lossy().len())
     );
-    let run = std::process::Command::new(searchplan_tests::bin("host-sim"))
-        .args(["fly", "missions/fleet-q09.toml", "--prefix", &long])
-        .arg("--root")
-        .arg(&iso.root)
-        .current_dir(ROOT)
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&run.stderr);
-    assert_eq!(run.status.code(), Some(2), "{text}");
+    let text = refused("host-sim", &["fly", mission, "--prefix", &long], &iso.root);
     assert!(text.contains(&format!("{long}uav1_")), "{text}");
     assert!(
         text.contains("iceoryx2's Unix socket paths allow at most 71"),
         "{text}"
     );
     for args in [&["--connect"][..], &["--link", "mavlink"][..]] {
-        let (run, _) = iso.fly("missions/fleet-q09.toml", args);
+        let (run, _) = iso.fly(mission, args);
         let text = String::from_utf8_lossy(&run.stderr);
         assert_eq!(run.status.code(), Some(2), "{text}");
         assert!(text.contains("a fleet flies child onboards"), "{text}");
