@@ -394,8 +394,7 @@ fn plan(
     Ok(report)
 }
 
-/// Prints a planned flight's summary and where its files are, or the error.
-/// Writes and prints a fleet's flights; the exit code of its verdict.
+/// Writes a fleet's flights and prints them as [`printed`] does.
 fn fleet_done(
     result: Result<
         (host_sim::fleet::FleetReport, Vec<host_sim::fleet::Flown>),
@@ -404,27 +403,16 @@ fn fleet_done(
     mission: &Mission,
     out: &std::path::Path,
 ) -> Exit {
-    let written = result
-        .map_err(|e| e.to_string())
-        .and_then(|(report, flown)| {
-            report
-                .write(out, mission, &flown)
-                .map_err(|e| e.to_string())?;
-            Ok(report)
-        });
-    match written {
-        Ok(report) => {
-            print!("{}", report.summary());
-            println!("  written to {}", out.display());
-            Exit::of_verdict(report.passed)
-        }
-        Err(e) => {
-            eprintln!("host-sim: {e}");
-            Exit::CannotFly
-        }
-    }
+    printed(
+        result.map_err(Into::into).and_then(|(report, flown)| {
+            report.write(out, mission, &flown)?;
+            Ok((report.summary(), Exit::of_verdict(report.passed)))
+        }),
+        out,
+    )
 }
 
+/// Prints a planned flight's summary and where its files are, or the error.
 fn printed(
     summary: Result<(String, Exit), Box<dyn std::error::Error>>,
     out: &std::path::Path,
@@ -506,6 +494,9 @@ fn fly_command(args: FlyArgs) -> Exit {
         eprintln!("host-sim: {e}");
         return Exit::Refused;
     }
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
     if mission.fleet.len() > 1 {
         if args.connect || args.link != host_sim::fly::LinkKind::Iceoryx2 {
             eprintln!(
@@ -520,9 +511,6 @@ fn fly_command(args: FlyArgs) -> Exit {
                 return Exit::Refused;
             }
         }
-        let out = args
-            .out
-            .unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
         let rehearse = (!args.no_rehearsal).then_some(args.max_nodes);
         return fleet_done(
             host_sim::fleet::fly(&mission, &options, rehearse),
@@ -545,9 +533,6 @@ fn fly_command(args: FlyArgs) -> Exit {
         Some(r) => r.mission.clone(),
         None => mission,
     };
-    let out = args
-        .out
-        .unwrap_or_else(|| PathBuf::from("out").join(mission.name()));
     let result = host_sim::fly::fly(&mission, &options).and_then(|flight| {
         let mut report = flight.report(&mission);
         if let Some(r) = &rehearsal {
@@ -556,15 +541,10 @@ fn fly_command(args: FlyArgs) -> Exit {
         report.write(&out, &mission, &flight.route, &flight.trajectory)?;
         Ok(report)
     });
-    match result {
-        Ok(report) => {
-            print!("{}", report.summary());
-            println!("  written to {}", out.display());
-            Exit::of_verdict(report.verdict.passed)
-        }
-        Err(e) => {
-            eprintln!("host-sim: {e}");
-            Exit::CannotFly
-        }
-    }
+    printed(
+        result
+            .map(|r| (r.summary(), Exit::of_verdict(r.verdict.passed)))
+            .map_err(Into::into),
+        &out,
+    )
 }
