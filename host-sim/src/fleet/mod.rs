@@ -198,15 +198,15 @@ pub fn fly(
     let (link, own_root) = opts.link();
     let root = link.root.unwrap_or_default();
     let dt = mission.dynamics.dt_s;
-    let mut own = vehicle_options(mission, opts).into_iter();
     let launched = rehearsed
         .into_iter()
         .zip(launches)
-        .map(|(n, launch_step)| Launch {
+        .zip(vehicle_options(mission, opts))
+        .map(|((n, launch_step), opts)| Launch {
             share: n.share,
             launch_step,
             rehearsal: n.rehearsal,
-            opts: own.next().unwrap_or_else(|| opts.clone()),
+            opts,
         });
     let flown = each(launched.collect(), |launch: Launch| {
         let Launch {

@@ -198,6 +198,7 @@ impl FleetReport {
         Ok(())
     }
 }
+
 /// The closest any two vehicles of `flown` came ([`closest`]).
 fn least_separation(flown: &[Flown]) -> Option<Approach> {
     let mut best: Option<Approach> = None;

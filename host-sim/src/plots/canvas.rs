@@ -131,16 +131,13 @@ impl<'a> Scene<'a> {
 
     /// The scene of a fleet: `tracks[0]` as the one vehicle's, the others beside it.
     pub(super) fn fleet(mission: &'a Mission, tracks: &[(&'a str, &'a Trajectory)]) -> Self {
-        let empty: &[(&str, &Trajectory)] = &[];
-        let (first, rest) = tracks
-            .split_first()
-            .map_or((None, empty), |(f, r)| (Some(f), r));
+        let mut drawn = tracks.iter().map(|(name, t)| (*name, drawable(t)));
         Self {
             mission,
             zones: Vec::new(),
-            samples: first.map(|(_, t)| drawable(t)).unwrap_or_default(),
+            samples: drawn.next().map(|(_, s)| s).unwrap_or_default(),
             goal_reached_s: None,
-            others: rest.iter().map(|(n, t)| (*n, drawable(t))).collect(),
+            others: drawn.collect(),
         }
     }
 

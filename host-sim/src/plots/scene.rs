@@ -61,7 +61,7 @@ impl View {
     }
 }
 
-/// The axis ranges of a view: the world, the start and every sample, padded.
+/// The axis ranges of a view: the world, every start and every sample, padded.
 fn scene_extent(scene: &Scene<'_>, view: View) -> [(f64, f64); 2] {
     let [lo, hi] = view.rect(&scene.mission.world);
     let mut ext = [(lo.0, hi.0), (lo.1, hi.1)];
@@ -69,7 +69,13 @@ fn scene_extent(scene: &Scene<'_>, view: View) -> [(f64, f64); 2] {
         .tracks()
         .flatten()
         .map(|s| view.array(&s.position_m))
-        .chain([view.point(&scene.mission.start.position_m)]);
+        .chain(
+            scene
+                .mission
+                .fleet
+                .iter()
+                .map(|m| view.point(&m.start.position_m)),
+        );
     for (a, b) in points {
         ext[0] = (ext[0].0.min(a), ext[0].1.max(a));
         ext[1] = (ext[1].0.min(b), ext[1].1.max(b));
@@ -271,16 +277,11 @@ fn scene_panel(area: &Area<'_>, scene: &Scene<'_>, view: View) -> DrawResult {
             chart.draw_series([Circle::new(p, SHOT_RADIUS_PX, SHOT.stroke_width(2))])?;
         }
     }
-    for (_, samples) in &scene.others {
-        if let Some(first) = samples.first() {
-            let p = view.array(&first.position_m);
-            chart.draw_series([Circle::new(p, START_RADIUS_PX, START.filled())])?;
-            chart.draw_series([Circle::new(p, START_RADIUS_PX, BLACK.stroke_width(1))])?;
-        }
+    for member in &m.fleet {
+        let start = view.point(&member.start.position_m);
+        chart.draw_series([Circle::new(start, START_RADIUS_PX, START.filled())])?;
+        chart.draw_series([Circle::new(start, START_RADIUS_PX, BLACK.stroke_width(1))])?;
     }
-    let start = view.point(&m.start.position_m);
-    chart.draw_series([Circle::new(start, START_RADIUS_PX, START.filled())])?;
-    chart.draw_series([Circle::new(start, START_RADIUS_PX, BLACK.stroke_width(1))])?;
     Ok(())
 }
 
