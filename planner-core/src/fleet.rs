@@ -210,10 +210,14 @@ pub fn split_with(mission: &Mission, settings: &SplitSettings) -> Result<Split, 
 
 /// The bit set of the work owned by vehicle `v`.
 fn mask_of(owners: &[usize], v: usize) -> u128 {
-    owners
-        .iter()
+    bits(owners.iter().map(|o| *o == v))
+}
+
+/// The bit set with bit `i` for every `i`-th flag that is true.
+fn bits(flags: impl Iterator<Item = bool>) -> u128 {
+    flags
         .enumerate()
-        .filter(|(_, o)| **o == v)
+        .filter(|(_, f)| *f)
         .fold(0, |m, (i, _)| m | 1 << i)
 }
 
@@ -318,17 +322,12 @@ impl Search<'_> {
         objects.dedup();
         let mut alone = Vec::with_capacity(objects.len());
         for o in &objects {
-            let mask = work
-                .iter()
-                .enumerate()
-                .filter(|(_, (w, _))| w.object == *o)
-                .fold(0u128, |m, (i, _)| m | 1 << i);
-            alone.push((*o, mask, self.pricer.price(0, mask, goal)?));
+            let mask = bits(work.iter().map(|(w, _)| w.object == *o));
+            alone.push((mask, self.pricer.price(0, mask, goal)?));
         }
-        alone.sort_by(|a, b| b.2.total_cmp(&a.2));
-        let mut owners = vec![0; work.len()];
+        alone.sort_by(|a, b| b.1.total_cmp(&a.1));
         let mut masks = vec![0u128; self.pricer.fleet.len()];
-        for (_, mask, _) in alone {
+        for (mask, _) in alone {
             let mut best: Option<(usize, f64)> = None;
             for (v, m) in masks.iter().enumerate() {
                 let t = self.pricer.price(v, m | mask, goal)?;
@@ -336,15 +335,12 @@ impl Search<'_> {
                     best = Some((v, t));
                 }
             }
-            let v = best.map_or(0, |(v, _)| v);
-            masks[v] |= mask;
-            for (i, o) in owners.iter_mut().enumerate() {
-                if mask & 1 << i != 0 {
-                    *o = v;
-                }
-            }
+            masks[best.map_or(0, |(v, _)| v)] |= mask;
         }
-        Ok(owners)
+        // Every item is in one mask: its object's.
+        Ok((0..work.len())
+            .map(|i| masks.iter().position(|m| m & 1 << i != 0).unwrap_or(0))
+            .collect())
     }
 
     /// Moves of one item and swaps of two between vehicles, the best first, while any

@@ -44,6 +44,12 @@ pub(super) fn separation(
     Ok(value)
 }
 
+/// What plans keep between two vehicles: `separation_m`, and the margin `margin_m` the
+/// planner keeps from solids beyond what the judge holds it to (docs/design.md §16).
+pub(super) fn planned_separation(separation_m: f64, margin_m: f64) -> f64 {
+    separation_m + margin_m
+}
+
 /// The vehicles of `s`: `[start]` as one named `vehicle`, or every `[[vehicles]]` entry. Each
 /// start is checked as `[start]` always was (finite, in the envelope, within the speed
 /// bound, outside every inflated solid of `solids`, named by `names`); a fleet's names are

@@ -119,8 +119,8 @@ pub struct Mission {
     /// The least distance between two vehicles' centres, metres.
     pub separation_m: f64,
     /// A fleet's goal region cut into cells [`Mission::planned_separation_m`] apart, each
-    /// free and reachable,
-    /// at least one per vehicle; only the region itself for one vehicle.
+    /// free and reachable, at least one per vehicle; only the region itself for one
+    /// vehicle.
     pub goal_cells: Vec<Cuboid, MAX_GOAL_CELLS>,
     /// The goal.
     pub goal: Goal,
@@ -253,8 +253,7 @@ impl Mission {
             let _ = names.push(name.clone());
         }
         let separation_m = fleet::separation(s, &world, v.radius_m, v.safety_margin_m)?;
-        // What plans keep: the separation and the margin kept from solids (docs §16).
-        let keep_m = separation_m + v.safety_margin_m;
+        let keep_m = fleet::planned_separation(separation_m, v.safety_margin_m);
         let fleet = fleet::members(s, &envelope, &dynamics, (&solids, &names), keep_m)?;
         let start = fleet[0].start;
 
@@ -404,7 +403,7 @@ impl Mission {
     /// which the judge holds them to, and the safety margin the planner keeps from solids
     /// beyond what the judge holds it to, for the tracking error (docs/design.md §16).
     pub fn planned_separation_m(&self) -> f64 {
-        self.separation_m + self.safety_margin_m
+        fleet::planned_separation(self.separation_m, self.safety_margin_m)
     }
 
     /// The mission's name.
