@@ -512,6 +512,10 @@ mod tests {
             .expect("a listener at the limit");
         drop(services);
         drop(node);
+        assert_eq!(
+            config.remove_leftovers(),
+            Ok(crate::cleanup::Leftovers::Removed)
+        );
         if let Some(root) = &config.root {
             std::fs::remove_dir_all(root).ok();
         }

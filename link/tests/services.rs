@@ -5,6 +5,7 @@
 use core::error::Error;
 
 use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2_bb_posix::unique_system_id::UniqueSystemId;
 use searchplan_link::cleanup::Leftovers;
 use searchplan_link::contract::{StateFlags, UploadFrame, VehicleState, CONTRACT_VERSION};
 use searchplan_link::services::{open_services, upload_publisher, LinkConfig};
@@ -17,6 +18,15 @@ fn isolated(tag: &str) -> (LinkConfig, std::path::PathBuf) {
         root: Some(root.clone()),
     };
     (config, root)
+}
+
+/// After a test's nodes are dropped: iceoryx2's node counter and the root's folders removed,
+/// as onboard and host-sim do at a clean exit, and nothing of the prefix left in the
+/// shared-memory folder.
+fn finish(config: &LinkConfig, root: std::path::PathBuf) {
+    assert_eq!(config.remove_leftovers(), Ok(Leftovers::Removed));
+    assert_eq!(shared_memory_of(&config.prefix), Vec::<String>::new());
+    std::fs::remove_dir_all(root).ok();
 }
 
 fn state(sequence: u64) -> VehicleState {
@@ -50,9 +60,9 @@ fn a_state_and_an_upload_cross_between_two_nodes() {
         .create()
         .unwrap();
     publisher.send_copy(state(7)).unwrap();
-    let sample = subscriber.receive().unwrap().expect("a state");
-    assert_eq!(*sample.payload(), state(7));
-    assert!(sample.payload().flags.has(StateFlags::LOCK_STEP));
+    let received_state = subscriber.receive().unwrap().expect("a state");
+    assert_eq!(*received_state.payload(), state(7));
+    assert!(received_state.payload().flags.has(StateFlags::LOCK_STEP));
 
     let uploads = upload_publisher(&fc_services).unwrap();
     let received = planner_services
@@ -75,9 +85,16 @@ fn a_state_and_an_upload_cross_between_two_nodes() {
     let sample = received.receive().unwrap().expect("an upload");
     assert_eq!(UploadFrame::parse(sample.payload()), Some(frame));
 
-    drop((sample, received, uploads, subscriber, publisher));
+    drop((
+        sample,
+        received,
+        uploads,
+        received_state,
+        subscriber,
+        publisher,
+    ));
     drop((fc_services, planner_services, fc, planner));
-    std::fs::remove_dir_all(root).ok();
+    finish(&config, root);
 }
 
 #[test]
@@ -95,8 +112,8 @@ fn another_prefix_sees_nothing() {
     drop((
         publisher, subscriber, services_a, services_b, node_a, node_b,
     ));
-    std::fs::remove_dir_all(root_a).ok();
-    std::fs::remove_dir_all(root_b).ok();
+    finish(&a, root_a);
+    finish(&b, root_b);
 }
 
 /// The entries of the system's shared-memory folder whose names start with `prefix`.
@@ -170,7 +187,7 @@ fn a_second_writer_is_refused_naming_the_prefix_and_root_and_the_first_one_s_exi
         first,
         second,
     ));
-    std::fs::remove_dir_all(root).ok();
+    finish(&config, root);
 }
 
 #[test]
@@ -209,4 +226,60 @@ fn a_clean_exit_leaves_nothing_in_the_shared_memory_folder_or_the_root() {
         .collect();
     assert!(left.is_empty(), "left in the root: {left:?}");
     std::fs::remove_dir_all(root).ok();
+}
+
+/// A node folder as a process killed before iceoryx2 monitored its node leaves it:
+/// `nodes/<id>/<prefix>node.details` and nothing else, `<id>` being iceoryx2's
+/// `UniqueSystemId` (seconds, nanoseconds, pid, counter) of the process `pid`.
+fn unmonitored_node(config: &LinkConfig, root: &std::path::Path, pid: u32) -> std::path::PathBuf {
+    let id = (u128::from(pid) << 64) | 1_766_000_000;
+    assert_eq!(
+        UniqueSystemId::from(id).pid().value(),
+        pid as i32,
+        "the id's layout"
+    );
+    let folder = root.join("nodes").join(id.to_string());
+    std::fs::create_dir_all(&folder).unwrap();
+    std::fs::write(folder.join(format!("{}node.details", config.prefix)), b"").unwrap();
+    folder
+}
+
+#[test]
+fn a_node_killed_before_it_was_monitored_is_removed_once_its_process_is_gone() {
+    let (config, root) = isolated("unmonitored");
+    let mut alive = std::process::Command::new("sleep")
+        .arg("30")
+        .spawn()
+        .unwrap();
+    let mut gone = std::process::Command::new("true").spawn().unwrap();
+    gone.wait().unwrap();
+    let of_alive = unmonitored_node(&config, &root, alive.id());
+    let of_gone = unmonitored_node(&config, &root, gone.id());
+    // Another prefix's file in a shared node folder is not this domain's to remove.
+    let other = of_gone.join("other_node.details");
+    std::fs::write(&other, b"").unwrap();
+
+    let found = config.remove_dead_nodes().unwrap();
+    assert_eq!(found.orphaned, 1, "{found:?}");
+    assert!(of_alive.exists(), "nothing is removed under a live process");
+    assert!(
+        other.exists()
+            && !of_gone
+                .join(format!("{}node.details", config.prefix))
+                .exists()
+    );
+
+    alive.kill().unwrap();
+    alive.wait().unwrap();
+    std::fs::remove_file(other).unwrap();
+    let found = config.remove_dead_nodes().unwrap();
+    assert_eq!(
+        found.orphaned, 2,
+        "the second folder, now empty, too: {found:?}"
+    );
+    assert!(!of_alive.exists() && !of_gone.exists());
+    // Nothing is left that would keep the domain's counter from being removed.
+    let node = config.node("fc").unwrap();
+    drop(node);
+    finish(&config, root);
 }
