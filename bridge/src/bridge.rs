@@ -29,6 +29,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use mavlink::dialects::common::{MavAutopilot, MavCmd, MavMessage, MavResult, MavType};
 use mavlink::MavHeader;
+use searchplan_link::cleanup::DeadNodes;
 use searchplan_link::contract::{
     check_version, new_run_id, Setpoint, StateFlags, VehicleState, CONTRACT_VERSION,
 };
@@ -134,12 +135,8 @@ impl Bridge {
     /// controller) and the MAVLink socket.
     pub fn open(options: Options) -> Result<Self, BridgeError> {
         let dead = options.link.remove_dead_nodes()?;
-        if dead.removed + dead.failed > 0 {
-            eprintln!(
-                "searchplan-bridge: removed the stale resources of {} dead node(s) ({} could \
-                 not be removed)",
-                dead.removed, dead.failed
-            );
+        if dead != DeadNodes::default() {
+            eprintln!("searchplan-bridge: {dead}");
         }
         let node = options.link.node("searchplan-bridge")?;
         let services = open_services(&node)?;

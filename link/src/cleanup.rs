@@ -13,9 +13,19 @@
 //!     another domain than ours (`DeadNodeView::remove_stale_resources_impl`); it is
 //!     cleaned here with this domain's.
 //!   - **a node killed before its monitor was made** (in its first 3 ms or so): iceoryx2
-//!     does not list it, or fails to clean it (`InternalError`), so its folder and monitor
-//!     files stay in `nodes/`. Not removed yet: telling such a node's process dead needs its
-//!     process id, which iceoryx2 keeps to itself.
+//!     lists nodes by their monitors, so it does not see it, or sees it `Undefined` when
+//!     the monitor was half made; its folder (its details, perhaps tags) and any monitor
+//!     files stay in `nodes/`, and [`LinkConfig::remove_leftovers`] could never remove the
+//!     domain's counter again. Such a node is told by its id, which holds the id of the
+//!     process that made it (`UniqueSystemId`: seconds, nanoseconds, pid, counter): when no
+//!     process of that id is alive, its files of this prefix are removed. A process that is
+//!     alive, or whose pid was since reused, keeps them: nothing is removed under a live
+//!     process.
+//!   - **a node killed while it made its services** (about 8 to 11 ms in) can be listed
+//!     dead and still refused by iceoryx2's cleanup, leaving its monitor files and a service
+//!     tag (measured: 2 of 60 kills at random delays of 2 to 12 ms). Its files are removed
+//!     the same way, when moreover no service it was on exists: no service then holds a
+//!     port of it.
 //!   - **a service stuck in creation** (killed between writing a service's static config and
 //!     finishing it, the file still of the owner-read-write mode iceoryx2 gives a service
 //!     being set up): every later open of the service waited its creation timeout and failed
@@ -39,6 +49,7 @@ use std::path::PathBuf;
 use iceoryx2::config::Config;
 use iceoryx2::node::{DeadNodeView, NodeDetails, NodeListFailure, NodeState, NodeView};
 use iceoryx2::prelude::*;
+use iceoryx2_bb_posix::unique_system_id::UniqueSystemId;
 
 use crate::services::{LinkConfig, LinkConfigError};
 
@@ -59,6 +70,22 @@ pub struct DeadNodes {
     pub failed: usize,
     /// Services a dead node left stuck in creation, removed.
     pub stuck_services: usize,
+    /// Nodes whose files iceoryx2 does not remove, removed here: killed before iceoryx2
+    /// could monitor them, or killed while they made their services and then refused by
+    /// iceoryx2's cleanup.
+    pub orphaned: usize,
+}
+
+impl core::fmt::Display for DeadNodes {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(
+            f,
+            "removed the stale resources of {} dead node(s) ({} could not be removed), {} \
+             service(s) they left stuck in creation and the files of {} node(s) that iceoryx2 \
+             does not remove",
+            self.removed, self.failed, self.stuck_services, self.orphaned
+        )
+    }
 }
 
 /// What [`LinkConfig::remove_leftovers`] did.
@@ -105,14 +132,23 @@ impl LinkConfig {
     pub fn remove_dead_nodes(&self) -> Result<DeadNodes, CleanupError> {
         let config = self.iceoryx_config()?;
         let mut found = DeadNodes::default();
-        let mut dead = Vec::new();
+        let (mut dead, mut monitored) = (Vec::new(), Vec::new());
         Node::<ipc::Service>::list(&config, |state| {
-            if let NodeState::Dead(view) = state {
-                dead.push(view);
+            match state {
+                NodeState::Alive(view) => monitored.push(view.id().value()),
+                NodeState::Dead(view) => {
+                    monitored.push(view.id().value());
+                    dead.push(view);
+                }
+                NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
             }
             CallbackProgression::Continue
         })
         .map_err(|source| CleanupError::List { source })?;
+        found.orphaned = unmonitored_nodes(&config, &monitored)
+            .into_iter()
+            .filter(|&id| remove_orphaned_node(&config, id))
+            .count();
         for view in dead {
             let id = *view.id();
             // Before the node's cleanup, which removes its tags: a start killed after that
@@ -132,6 +168,7 @@ impl LinkConfig {
             };
             match removed {
                 Ok(()) => found.removed += 1,
+                Err(_) if remove_orphaned_node(&config, id.value()) => found.orphaned += 1,
                 Err(_) => found.failed += 1,
             }
         }
@@ -181,6 +218,88 @@ impl LinkConfig {
         }
         Ok(Leftovers::Removed)
     }
+}
+
+/// The ids of the nodes in `nodes/` that iceoryx2 does not monitor (not in `monitored`): a
+/// folder `nodes/<id>/` or monitor files `<prefix><id>.node_monitor…` without a monitor that
+/// iceoryx2 lists.
+fn unmonitored_nodes(config: &Config, monitored: &[u128]) -> Vec<u128> {
+    let g = &config.global;
+    let (prefix, monitor) = (g.prefix.to_string(), g.node.monitor_suffix.to_string());
+    let Ok(entries) = std::fs::read_dir(g.node_dir().to_string()) else {
+        return Vec::new();
+    };
+    let mut ids: Vec<u128> = entries
+        .filter_map(|e| {
+            let name = e.ok()?.file_name().into_string().ok()?;
+            let id = match name.strip_prefix(&prefix) {
+                // `<prefix><id>.node_monitor`, `…_context`, `…_owner_lock`.
+                Some(rest) if rest.contains(&monitor) => rest.split(&monitor).next()?,
+                Some(_) => return None,
+                None => name.as_str(),
+            };
+            id.parse().ok()
+        })
+        .filter(|id| !monitored.contains(id))
+        .collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids
+}
+
+/// Removes the files of this domain's prefix that the node `id` left, when iceoryx2 cannot
+/// (see the module's header): its folder `nodes/<id>/` and its monitor files
+/// `<prefix><id>.node_monitor…`. Only when its process is gone and no service it was on (its
+/// service tags) still exists, so that no service holds a port of it; returns whether
+/// anything was removed.
+fn remove_orphaned_node(config: &Config, id: u128) -> bool {
+    let g = &config.global;
+    if process_alive(UniqueSystemId::from(id).pid().value()) {
+        return false;
+    }
+    let services = PathBuf::from(g.service_dir().to_string());
+    let (prefix, suffix) = (
+        g.prefix.to_string(),
+        g.service.static_config_storage_suffix.to_string(),
+    );
+    let on_a_service = service_tags(config, id)
+        .iter()
+        .any(|hash| services.join(format!("{prefix}{hash}{suffix}")).exists());
+    if on_a_service {
+        return false;
+    }
+    let folder = PathBuf::from(g.node_dir().to_string());
+    let node = folder.join(id.to_string());
+    let files = remove_files(&node, |name| name.starts_with(&prefix));
+    // Empty once its files are gone, unless another prefix of the root shares it.
+    let folder_gone = std::fs::remove_dir(&node).is_ok();
+    let monitor = format!("{prefix}{id}{}", g.node.monitor_suffix);
+    let monitors = remove_files(&folder, |name| name.starts_with(&monitor));
+    files + monitors > 0 || folder_gone
+}
+
+/// Removes the files of `folder` whose names `select` picks; returns how many.
+fn remove_files(folder: &std::path::Path, select: impl Fn(&str) -> bool) -> usize {
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return 0;
+    };
+    entries
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_str().is_some_and(&select))
+        .filter(|e| e.file_type().is_ok_and(|t| t.is_file()))
+        .filter(|e| std::fs::remove_file(e.path()).is_ok())
+        .count()
+}
+
+/// Whether a process of id `pid` is alive (`kill(pid, 0)`: one of another user's answers
+/// `EPERM`, and is alive too).
+fn process_alive(pid: libc::pid_t) -> bool {
+    if pid <= 0 {
+        return true; // not a process of its own: never taken for a dead one
+    }
+    // SAFETY: signal 0 sends nothing; it only checks that the process exists.
+    let sent = unsafe { libc::kill(pid, 0) };
+    sent == 0 || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM)
 }
 
 /// The hashes of the services the node `node_id` was on: its service tags, the files

@@ -221,12 +221,7 @@ impl Runner {
     pub fn new(settings: Settings, mission: Option<Mission>) -> Result<Self, StartError> {
         let dead = settings.link.remove_dead_nodes()?;
         if dead != DeadNodes::default() {
-            log!(
-                "removed the stale resources of {} dead node(s) ({} could not be removed) and {} service(s) they left stuck in creation",
-                dead.removed,
-                dead.failed,
-                dead.stuck_services
-            );
+            log!("{dead}");
         }
         let node = settings.link.node("onboard")?;
         let services = open_services(&node)?;

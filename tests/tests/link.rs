@@ -157,6 +157,78 @@ fn an_onboard_killed_while_it_starts_leaves_no_service_stuck_in_creation() {
 }
 
 #[test]
+fn onboards_killed_before_their_node_is_monitored_leave_nothing_after_the_next_clean_flight() {
+    // Killed in its first milliseconds, an onboard leaves its node's folder in `nodes/`
+    // without the monitor by which iceoryx2 lists nodes (docs/protocol.md): iceoryx2 never
+    // cleans it, and the domain's counter could not be removed after it. The next start
+    // must remove each (their processes are gone) and the clean flight leave nothing.
+    let iso = Isolation::new("earlykill");
+    let nodes = iso.root.join("nodes");
+    // Each onboard is killed the moment its node's folder is seen without a monitor (a
+    // window of a few milliseconds at its start); one that is seen with its monitor already
+    // is killed too, and the next tried. Each start removes what the one before left.
+    let mut unmonitored = 0;
+    for _ in 0..20 {
+        let mut onboard = iso.onboard(&[]);
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let pid = onboard.id();
+        let caught = loop {
+            let state = node_of(&nodes, pid);
+            if state.is_some() || Instant::now() > deadline {
+                break state == Some(false);
+            }
+        };
+        stop(&mut onboard, libc::SIGKILL);
+        unmonitored = unmonitored_folders(&nodes);
+        if caught && unmonitored > 0 {
+            break;
+        }
+    }
+    assert!(unmonitored > 0, "no kill left an unmonitored node");
+    let (run, report) = iso.fly(SIDE, &["--no-rehearsal"]);
+    assert_passed(&run, &report);
+    let log = String::from_utf8_lossy(&run.stderr);
+    let cleaned = format!("and the files of {unmonitored} node(s) that iceoryx2 does not remove");
+    assert!(log.contains(&cleaned), "no '{cleaned}' in:\n{log}");
+    assert!(!nodes.exists(), "nodes/ is left");
+    assert_eq!(shared_memory_of(&iso.prefix), Vec::<String>::new());
+}
+
+/// The node folders in `nodes` (named by a number) with no monitor file beside them.
+fn unmonitored_folders(nodes: &std::path::Path) -> usize {
+    let names = names_in(nodes);
+    names
+        .iter()
+        .filter(|id| id.parse::<u128>().is_ok())
+        .filter(|id| !monitored(&names, id))
+        .count()
+}
+
+/// Whether the node of the process `pid` has a folder in `nodes` (its id holds the pid in
+/// bits 64 to 95: iceoryx2's `UniqueSystemId`) and if so, whether it has its monitor.
+fn node_of(nodes: &std::path::Path, pid: u32) -> Option<bool> {
+    let names = names_in(nodes);
+    let id = names
+        .iter()
+        .find(|n| n.parse::<u128>().is_ok_and(|id| (id >> 64) as u32 == pid))?;
+    Some(monitored(&names, id))
+}
+
+fn names_in(folder: &std::path::Path) -> Vec<String> {
+    std::fs::read_dir(folder).map_or(Vec::new(), |entries| {
+        entries
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .collect()
+    })
+}
+
+fn monitored(names: &[String], id: &str) -> bool {
+    names
+        .iter()
+        .any(|n| n.ends_with(&format!("{id}.node_monitor")))
+}
+
+#[test]
 fn an_onboard_sent_sigint_or_sigterm_while_it_makes_its_ports_stops_cleanly() {
     // iceoryx2 clears its record of a signal before each segment it makes, so a signal that
     // came while the ports were made was lost and onboard ran on (docs/protocol.md,

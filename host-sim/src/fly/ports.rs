@@ -53,11 +53,7 @@ impl Ports {
         };
         let dead = config.remove_dead_nodes()?;
         if dead != DeadNodes::default() {
-            eprintln!(
-                "host-sim: removed the stale resources of {} dead node(s) ({} could not be \
-                 removed) and {} service(s) they left stuck in creation",
-                dead.removed, dead.failed, dead.stuck_services
-            );
+            eprintln!("host-sim: {dead}");
         }
         let node = config.node("host-sim-fc")?;
         let services = open_services(&node)?;
