@@ -12,8 +12,9 @@
 //! `.ci/run`); docs/results.md has the long run's command and figures.
 
 use std::sync::OnceLock;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
+use cpu_time::ThreadTime;
 use nalgebra::Vector3;
 use onboard::config::Settings;
 use onboard::pilot::Pilot;
@@ -26,8 +27,9 @@ use searchplan_link::contract::{
     VehicleState, CONTRACT_VERSION,
 };
 
-/// Longer than this for one state is a hang, seconds: a window's budget here is 5 ms and a
-/// route is planned in milliseconds.
+/// More CPU time than this for one state is a hang, seconds: a window's budget here is 5 ms
+/// and a route is planned in milliseconds. The thread's CPU time, not the wall clock, so that
+/// a busy machine is not taken for a hang (planner-core/tests/fuzz_mission.rs).
 const HANG_S: f64 = 2.0;
 
 /// Any f64, NaN and infinities included, or one of the values that find edges.
@@ -226,7 +228,7 @@ proptest! {
         let (mut time_s, mut sequence) = (0.0f64, 0u64);
         let mut sent = Vec::new();
         for step in &steps {
-            let started = Instant::now();
+            let started = ThreadTime::now();
             let mut stream = |s: Setpoint| sent.push(s);
             match step {
                 Step::Plausible { offset_m, velocity_mps, dt_s, sequence_jump, lock_step, shots_taken } => {
@@ -257,7 +259,7 @@ proptest! {
                 Step::Silence => pilot.on_silence(),
             }
             let took = started.elapsed().as_secs_f64();
-            prop_assert!(took < HANG_S, "{step:?} took {took:.2} s");
+            prop_assert!(took < HANG_S, "{step:?} took {took:.2} s of CPU");
             if let Some(status) = pilot.take_status() {
                 known_codes(&status)?;
             }

@@ -10,14 +10,15 @@
 //! `PROPTEST_CASES` (256 by default: the short run of `.ci/run`); docs/results.md has the
 //! long run's command and figures.
 
-use std::time::Instant;
-
+use cpu_time::ThreadTime;
 use planner_core::limits::{MAX_MISSION_BYTES, MAX_PARSE_MESSAGE_CHARS};
 use planner_core::mission::Mission;
 use proptest::prelude::*;
 
-/// Longer than this on one input is a hang, seconds (a valid mission's validation takes
-/// milliseconds).
+/// More CPU time than this on one input is a hang, seconds (a valid mission's validation
+/// takes milliseconds, the largest of the repository's 0.2 s). The thread's CPU time, not the
+/// wall clock: a long run shares the machine, and at `nice` beside a build one input of the
+/// dense block once took 2.03 s of wall time.
 const HANG_S: f64 = 2.0;
 
 /// The longest error text: a parse message is cut at [`MAX_PARSE_MESSAGE_CHARS`] characters
@@ -156,10 +157,10 @@ fn upload_input() -> impl Strategy<Value = Vec<u8>> {
     ]
 }
 
-/// Fails the case when `started` is more than [`HANG_S`] ago.
-fn no_hang(started: Instant, what: &str) -> Result<(), TestCaseError> {
+/// Fails the case when this thread has used more than [`HANG_S`] of CPU since `started`.
+fn no_hang(started: ThreadTime, what: &str) -> Result<(), TestCaseError> {
     let took = started.elapsed().as_secs_f64();
-    prop_assert!(took < HANG_S, "{what} took {took:.2} s");
+    prop_assert!(took < HANG_S, "{what} took {took:.2} s of CPU");
     Ok(())
 }
 
@@ -169,7 +170,7 @@ proptest! {
     #[test]
     fn a_mission_file_gives_a_mission_or_a_bounded_error(bytes in text_input()) {
         let text = String::from_utf8_lossy(&bytes);
-        let started = Instant::now();
+        let started = ThreadTime::now();
         match Mission::from_toml_str(&text) {
             Ok(mission) => {
                 let mut buf = vec![0u8; MAX_MISSION_BYTES];
@@ -188,7 +189,7 @@ proptest! {
     /// An upload gives a mission or a bounded error.
     #[test]
     fn an_upload_gives_a_mission_or_a_bounded_error(bytes in upload_input()) {
-        let started = Instant::now();
+        let started = ThreadTime::now();
         if let Err(e) = Mission::decode(&bytes) {
             let chars = e.to_string().chars().count();
             prop_assert!(chars <= MAX_ERROR_CHARS, "{chars} characters: {e}");
