@@ -211,8 +211,21 @@ impl Reach<'_> {
         mut free: Bits<'_>,
         mut reached: Bits<'s>,
     ) -> Reach<'s> {
-        for at in cells.iter().filter(|&at| cells.is_free(at, solids)) {
-            free.set(cells.index(at));
+        // The solids' cells marked (the cells are cut at the solids' faces, so a cell is in
+        // a solid exactly when it overlaps it with positive volume), then the rest taken.
+        for solid in solids {
+            for at in cells.within(solid, false) {
+                free.set(cells.index(at));
+            }
+        }
+        let len = cells.len();
+        for (w, word) in free.0.iter_mut().enumerate() {
+            let in_grid = if (w + 1) * 64 <= len {
+                u64::MAX
+            } else {
+                (1u64 << (len - w * 64)) - 1
+            };
+            *word = !*word & in_grid;
         }
         let here = Cuboid {
             min: *start,
@@ -226,21 +239,37 @@ impl Reach<'_> {
         }
         // Sweeps forward and back until one adds nothing: each pair carries the reach along
         // any path that turns back no more than once per axis, so a winding one takes more.
-        let dims = cells.dims();
-        let order: [&dyn Fn(usize) -> usize; 2] = [&|n| n, &|n| cells.len() - 1 - n];
+        // A sweep visits only the free cells not reached yet, 64 at a time, in its order.
+        let [nx, ny, nz] = cells.dims();
+        let beside = |reached: &Bits<'_>, i: usize| {
+            let (x, y, z) = (i / (ny * nz), i / nz % ny, i % nz);
+            (z > 0 && reached.get(i - 1))
+                || (z + 1 < nz && reached.get(i + 1))
+                || (y > 0 && reached.get(i - nz))
+                || (y + 1 < ny && reached.get(i + nz))
+                || (x > 0 && reached.get(i - ny * nz))
+                || (x + 1 < nx && reached.get(i + ny * nz))
+        };
+        let words = free.0.len();
         let mut grew = true;
         while grew {
             grew = false;
-            for next in order {
-                for n in 0..cells.len() {
-                    let i = next(n);
-                    if !free.get(i) || reached.get(i) {
-                        continue;
-                    }
-                    let at = unflatten(i, dims);
-                    if neighbours(at, dims).any(|b| reached.get(cells.index(b))) {
-                        reached.set(i);
-                        grew = true;
+            for forward in [true, false] {
+                for n in 0..words {
+                    let w = if forward { n } else { words - 1 - n };
+                    let mut open = free.0[w] & !reached.0[w];
+                    while open != 0 {
+                        let bit = if forward {
+                            open.trailing_zeros()
+                        } else {
+                            63 - open.leading_zeros()
+                        };
+                        open &= !(1u64 << bit);
+                        let i = w * 64 + bit as usize;
+                        if beside(&reached, i) {
+                            reached.set(i);
+                            grew = true;
+                        }
                     }
                 }
             }
@@ -257,26 +286,22 @@ impl Reach<'_> {
     }
 }
 
-fn unflatten(i: usize, [_, ny, nz]: [usize; 3]) -> [usize; 3] {
-    [i / (ny * nz), i / nz % ny, i % nz]
-}
-
-/// The cells that share a face with `at`.
-fn neighbours(at: [usize; 3], dims: [usize; 3]) -> impl Iterator<Item = [usize; 3]> {
-    (0..3).flat_map(move |axis| {
-        let below = at[axis].checked_sub(1);
-        let above = (at[axis] + 1 < dims[axis]).then_some(at[axis] + 1);
-        [below, above].into_iter().flatten().map(move |c| {
-            let mut b = at;
-            b[axis] = c;
-            b
-        })
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The cells that share a face with `at`.
+    fn neighbours(at: [usize; 3], dims: [usize; 3]) -> impl Iterator<Item = [usize; 3]> {
+        (0..3).flat_map(move |axis| {
+            let below = at[axis].checked_sub(1);
+            let above = (at[axis] + 1 < dims[axis]).then_some(at[axis] + 1);
+            [below, above].into_iter().flatten().map(move |c| {
+                let mut b = at;
+                b[axis] = c;
+                b
+            })
+        })
+    }
 
     fn cuboid(min: [f64; 3], max: [f64; 3]) -> Cuboid {
         Cuboid {
