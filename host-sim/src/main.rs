@@ -264,9 +264,14 @@ fn load(path: &PathBuf) -> Result<Mission, Exit> {
 fn main() -> ExitCode {
     // clap exits 2 on a refused command line itself.
     let cli = Cli::parse();
-    if let Err(e) = searchplan_link::signals::install() {
-        eprintln!("host-sim: {e}");
-        return Exit::CannotFly.into();
+    // `fly` keeps SIGINT and SIGTERM to end its flight cleanly (its iceoryx2 ports, its
+    // onboard children: link/src/signals.rs); the other commands hold no shared resource and
+    // keep the signals' default, so that a long `plan` stops at once when asked.
+    if matches!(cli.command, Command::Fly(_)) {
+        if let Err(e) = searchplan_link::signals::install() {
+            eprintln!("host-sim: {e}");
+            return Exit::CannotFly.into();
+        }
     }
     run(cli).into()
 }

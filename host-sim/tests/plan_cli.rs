@@ -1,6 +1,10 @@
 //! `host-sim plan` on a paper mission, as a user runs it; the written trajectory is judged
 //! again from the file, so the report cannot say what the samples do not show.
 
+use std::os::unix::process::ExitStatusExt;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
 use host_sim::judge::judge;
 use host_sim::trajectory::Trajectory;
 use planner_core::mission::Mission;
@@ -195,4 +199,41 @@ fn two_objects_are_both_searched() {
     let v = &report["verdict"];
     assert_eq!(v["objects"].as_array().unwrap().len(), 2);
     assert_searched_safely_and_home(&report, 0.25);
+}
+
+#[test]
+fn a_long_plan_stops_at_once_on_sigterm_or_sigint() {
+    // paper-q09's rehearsal runs for minutes; asked to stop a second in, `plan` must end
+    // within seconds, by the signal (it holds no shared resource to clean up).
+    for signal in [libc::SIGTERM, libc::SIGINT] {
+        let out = std::env::temp_dir().join(format!("host-sim-stop-{}", std::process::id()));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_host-sim"))
+            .args(["plan", "missions/paper-q09.toml", "--out"])
+            .arg(&out)
+            .current_dir(ROOT)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("host-sim runs");
+        std::thread::sleep(Duration::from_secs(1));
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the plan ended by itself"
+        );
+        // SAFETY: kill(2) on the pid of a child we have not reaped.
+        unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if Instant::now() > deadline {
+                child.kill().ok();
+                panic!("plan ran on for 10 s after signal {signal}");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        assert_eq!(status.signal(), Some(signal), "{status:?}");
+        std::fs::remove_dir_all(&out).ok();
+    }
 }
