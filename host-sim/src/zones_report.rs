@@ -1,6 +1,8 @@
 //! `host-sim zones`: per object and zone, what the zone construction of sec 5.2.1 built.
 
 use planner_core::mission::Mission;
+
+use crate::report::{unsearchable, unsearchable_summary, UnsearchableFace};
 use planner_core::zones::Zone;
 use serde::Serialize;
 
@@ -11,6 +13,9 @@ pub struct ZonesReport {
     pub mission: String,
     /// One entry per object of interest.
     pub objects: Vec<ObjectZones>,
+    /// The faces a partial search left out, with why.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub unsearchable: Vec<UnsearchableFace>,
 }
 
 /// The zones around one object.
@@ -64,6 +69,7 @@ impl ZonesReport {
                     zones: mission.zones(o).iter().map(ZoneRow::new).collect(),
                 })
                 .collect(),
+            unsearchable: unsearchable(mission),
         }
     }
 
@@ -101,6 +107,7 @@ impl ZonesReport {
                 );
             }
         }
+        out.push_str(&unsearchable_summary(&self.unsearchable));
         out
     }
 }

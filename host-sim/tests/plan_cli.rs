@@ -237,3 +237,44 @@ fn a_long_plan_stops_at_once_on_sigterm_or_sigint() {
         std::fs::remove_dir_all(&out).ok();
     }
 }
+
+#[test]
+fn a_partial_search_passes_on_what_it_searched_and_reports_each_face_left_out() {
+    let (out, stdout, report) = plan(
+        "missions/own-partial-search.toml",
+        &[
+            "--no-rehearsal",
+            "--max-nodes",
+            "100",
+            "--budget-ms",
+            "60000",
+        ],
+        "host-sim-partial",
+    );
+    assert!(
+        stdout.contains("PASSED (partial search: 5 face(s) left out)"),
+        "{stdout}"
+    );
+    let mission = Mission::load(format!("{ROOT}/missions/own-partial-search.toml")).unwrap();
+    let left_out = report["unsearchable"]
+        .as_array()
+        .expect("the faces left out");
+    assert_eq!(left_out.len(), mission.unsearchable.len());
+    for (entry, u) in left_out.iter().zip(&mission.unsearchable) {
+        assert_eq!(entry["object"], u.object.as_str());
+        assert_eq!(entry["face"], u.face.name());
+        assert_eq!(entry["searchable"], false);
+        assert_eq!(entry["reason"], u.reason.to_string());
+        assert!(stdout.contains(&format!(
+            "not searched (partial search): {} {} face: {}",
+            u.object,
+            u.face.name(),
+            u.reason
+        )));
+    }
+    // The faces searched are judged again from the file: every one of them searched.
+    let file = std::fs::File::open(out.join("trajectory.csv")).unwrap();
+    let again = judge(&mission, &Trajectory::read_csv(file).unwrap());
+    assert!(again.passed && again.all_faces_searched, "{again:?}");
+    std::fs::remove_dir_all(&out).unwrap();
+}

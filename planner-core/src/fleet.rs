@@ -23,9 +23,7 @@ use std::collections::HashMap;
 
 use crate::geometry::{Cuboid, FaceDir};
 use crate::limits::{MAX_FACES, MAX_OBSTACLES};
-use crate::mission::{
-    BoxSpec, Member, Mission, MissionError, Name, ObjectSpec, ObstacleSpec, Problem, StartSpec,
-};
+use crate::mission::{Member, Mission, MissionError, Name, ObjectSpec, Problem, StartSpec};
 use crate::route::{plan_route, RouteError};
 use crate::sequence::{SequenceError, SequenceProblem};
 use crate::travel::{Airspace, TravelModel};
@@ -401,39 +399,28 @@ fn share_mission(
     spec.flight_plan = None;
     spec.goal.min = goal.min.into();
     spec.goal.max = goal.max.into();
+    // A share searches exactly its work: none of it is left out on the way.
+    spec.partial_search = false;
     spec.objects.clear();
-    for (i, o) in mission.spec().objects.iter().enumerate() {
+    for o in &mission.spec().objects {
+        // `work` counts the validated objects, which a partial search may have fewer of.
+        let index = mission.objects.iter().position(|v| v.name == o.name);
         let faces: heapless::Vec<FaceDir, MAX_FACES> = o
             .faces
             .iter()
             .copied()
-            .filter(|f| {
-                work.contains(&Work {
-                    object: i,
-                    face: *f,
-                })
-            })
+            .filter(|&face| index.is_some_and(|object| work.contains(&Work { object, face })))
             .collect();
         if faces.is_empty() {
-            let mut parts = heapless::Vec::new();
-            let _ = parts.push(BoxSpec {
-                min: o.min,
-                max: o.max,
-            });
-            spec.obstacles
-                .push(ObstacleSpec {
-                    name: o.name.clone(),
-                    parts,
-                })
-                .map_err(|_| {
-                    MissionError::at(
-                        "obstacles",
-                        Problem::Capacity {
-                            limit: "MAX_OBSTACLES",
-                            max: MAX_OBSTACLES,
-                        },
-                    )
-                })?;
+            spec.obstacles.push(o.as_obstacle()).map_err(|_| {
+                MissionError::at(
+                    "obstacles",
+                    Problem::Capacity {
+                        limit: "MAX_OBSTACLES",
+                        max: MAX_OBSTACLES,
+                    },
+                )
+            })?;
         } else {
             // Cannot fail: no more objects than the mission's.
             let _ = spec.objects.push(ObjectSpec { faces, ..o.clone() });

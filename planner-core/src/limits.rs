@@ -22,6 +22,9 @@ pub const MAX_VEHICLES: usize = 8;
 pub const MAX_GOAL_CELLS: usize = 2 * MAX_VEHICLES;
 /// Faces searched on one object (a cuboid has six).
 pub const MAX_FACES: usize = 6;
+/// Faces a partial search may leave out (`Mission::unsearchable`); one more refuses the
+/// mission.
+pub const MAX_LEFT_OUT: usize = 16;
 /// Zones built around one object (the paper's evaluation uses three).
 pub const MAX_ZONES: usize = 5;
 /// Cuboids (face cells) in one zone, over all searched faces of its object.

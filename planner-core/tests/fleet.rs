@@ -10,6 +10,16 @@ const TWO: &str = include_str!("../../missions/fleet-two-objects.toml");
 const FOUR: &str = include_str!("../../missions/fleet-q09.toml");
 const SINGLE: &str = include_str!("../../missions/paper-q09.toml");
 
+/// own-partial-search (docs/design.md §17) flown by two vehicles.
+fn partial_fleet() -> String {
+    edit(
+        include_str!("../../missions/own-partial-search.toml"),
+        "[start]\nposition_m = [25.0, 20.0, 2.0]",
+        "[[vehicles]]\nname = \"a\"\nposition_m = [25.0, 20.0, 2.0]\n\n\
+         [[vehicles]]\nname = \"b\"\nposition_m = [25.0, 40.0, 2.0]",
+    )
+}
+
 fn refusal(text: &str) -> String {
     match Mission::from_toml_str(text) {
         Ok(_) => panic!("the mission was accepted:\n{text}"),
@@ -112,8 +122,10 @@ fn one_vehicle_refuses_a_fleet_and_a_fleet_of_one_is_one_vehicle() {
 /// and its own goal cell inside the goal region, the cells the planned separation apart.
 #[test]
 fn every_face_goes_to_exactly_one_vehicle_and_each_share_is_its_own_mission() {
-    for text in [TWO, FOUR] {
+    let partial = partial_fleet();
+    for text in [TWO, FOUR, partial.as_str()] {
         let m = Mission::from_toml_str(text).unwrap();
+        assert_eq!(m.unsearchable.is_empty(), text != partial, "{}", m.name());
         let s = split(&m).unwrap();
         assert_eq!(s.shares.len(), m.fleet.len());
         let mut seen = HashSet::new();
@@ -146,6 +158,17 @@ fn every_face_goes_to_exactly_one_vehicle_and_each_share_is_its_own_mission() {
                     .obstacles
                     .iter()
                     .any(|x| x.shape.parts.contains(&o.cuboid)));
+            }
+            // What a partial search left out is neither work nor searched by a share, and an
+            // object it left no face of is a solid every share avoids.
+            for u in &m.unsearchable {
+                assert!(!own
+                    .objects
+                    .iter()
+                    .any(|o| o.name == u.object && o.faces.contains(&u.face)));
+                if !m.objects.iter().any(|o| o.name == u.object) {
+                    assert!(own.obstacles.iter().any(|x| x.name == u.object));
+                }
             }
             assert!(share.estimated_time_s <= s.makespan_s);
         }

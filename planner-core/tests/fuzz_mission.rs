@@ -26,7 +26,7 @@ const HANG_S: f64 = 2.0;
 const MAX_ERROR_CHARS: usize = MAX_PARSE_MESSAGE_CHARS + 200;
 
 /// Every mission of the repository.
-const SEEDS: [&str; 25] = [
+const SEEDS: [&str; 26] = [
     include_str!("../../missions/city-block.toml"),
     include_str!("../../missions/fleet-q09.toml"),
     include_str!("../../missions/fleet-two-objects.toml"),
@@ -38,6 +38,7 @@ const SEEDS: [&str; 25] = [
     include_str!("../../missions/own-light-quad.toml"),
     include_str!("../../missions/own-long-block.toml"),
     include_str!("../../missions/own-moving-start.toml"),
+    include_str!("../../missions/own-partial-search.toml"),
     include_str!("../../missions/own-rooftop.toml"),
     include_str!("../../missions/own-small-house.toml"),
     include_str!("../../missions/own-tall-tower.toml"),

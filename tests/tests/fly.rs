@@ -99,6 +99,7 @@ missions! {
     own_light_quad => "own-light-quad",
     own_long_block => "own-long-block",
     own_moving_start => "own-moving-start",
+    own_partial_search => "own-partial-search",
     own_rooftop => "own-rooftop",
     own_small_house => "own-small-house",
     own_tall_tower => "own-tall-tower",

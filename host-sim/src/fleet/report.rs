@@ -9,7 +9,7 @@ use serde::Serialize;
 use super::separation::closest;
 use super::Flown;
 use crate::judge::{judge_coverage, ObjectVerdict};
-use crate::report::WriteError;
+use crate::report::{unsearchable, unsearchable_summary, UnsearchableFace, WriteError};
 use crate::trajectory::{Sample, Trajectory};
 
 /// The closest two vehicles came.
@@ -67,6 +67,9 @@ pub struct FleetReport {
     pub passed: bool,
     /// Every face of every object searched, on the union of all pictures.
     pub all_faces_searched: bool,
+    /// The faces a partial search left out, with why: not among `objects`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub unsearchable: Vec<UnsearchableFace>,
     /// Per object and face, on the union of all pictures.
     pub objects: Vec<ObjectVerdict>,
     /// The mission's separation, metres.
@@ -131,6 +134,7 @@ impl FleetReport {
             mission: mission.name().to_owned(),
             passed: all_faces_searched && separated && vehicles.iter().all(|v| v.passed),
             all_faces_searched,
+            unsearchable: unsearchable(mission),
             objects,
             separation_m: mission.separation_m,
             least_separation,
@@ -162,6 +166,7 @@ impl FleetReport {
             self.split.priced,
             if self.split.exhaustive { ", all" } else { "" },
         );
+        text += &unsearchable_summary(&self.unsearchable);
         for v in &self.vehicles {
             text += &format!(
                 "  {}: {} ({}), estimated {:.1} s, launched at step {}, held the goal from \

@@ -32,6 +32,10 @@ pub use rehearsal::{RehearsalFigures, RehearsedCandidate};
 pub struct Report {
     /// The mission's name.
     pub mission: String,
+    /// The faces a partial search left out, with why (none unless the mission asks for a
+    /// partial search): the verdict judges the other faces only.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub unsearchable: Vec<UnsearchableFace>,
     /// The judge's verdict on the flown samples.
     pub verdict: Verdict,
     /// The zone flown per object, with what it guarantees.
@@ -53,6 +57,46 @@ pub struct Report {
     /// What the flight was flown in (`fly` only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub disturbances: Option<Disturbances>,
+}
+
+/// A face left out of a partial search (docs/design.md §17): it is not searched, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct UnsearchableFace {
+    /// The object of interest.
+    pub object: String,
+    /// The face.
+    pub face: &'static str,
+    /// Always false: the face was not searched.
+    pub searchable: bool,
+    /// Why it cannot be searched: the refusal a full search gets.
+    pub reason: String,
+}
+
+/// The faces `mission`'s partial search left out.
+pub fn unsearchable(mission: &Mission) -> Vec<UnsearchableFace> {
+    mission
+        .unsearchable
+        .iter()
+        .map(|u| UnsearchableFace {
+            object: u.object.as_str().to_owned(),
+            face: u.face.name(),
+            searchable: false,
+            reason: u.reason.to_string(),
+        })
+        .collect()
+}
+
+/// The line a person reads for `left_out` (none when it is empty).
+pub fn unsearchable_summary(left_out: &[UnsearchableFace]) -> String {
+    left_out
+        .iter()
+        .map(|u| {
+            format!(
+                "  not searched (partial search): {} {} face: {}\n",
+                u.object, u.face, u.reason
+            )
+        })
+        .collect()
 }
 
 /// The zone chosen for one object.
@@ -111,6 +155,7 @@ impl Report {
             .collect();
         Self {
             mission: mission.name().to_owned(),
+            unsearchable: unsearchable(mission),
             cubes_visited: trajectory
                 .samples
                 .iter()
@@ -165,8 +210,12 @@ impl Report {
             Some(s) if v.goal.held_by_deadline => format!("{s}, by T"),
             Some(s) => format!("{s}, {} after T", s - u32::from(v.goal.latest_step)),
         };
+        let partial = match self.unsearchable.len() {
+            0 => String::new(),
+            n => format!(" (partial search: {n} face(s) left out)"),
+        };
         let mut text = format!(
-            "mission {}: {}\n  zones: {}\n  cubes visited {}/{}, all faces searched: {}, min p_d: {}\n  \
+            "mission {}: {}{partial}\n  zones: {}\n  cubes visited {}/{}, all faces searched: {}, min p_d: {}\n  \
              collisions: {}{}, in the goal from step {} (first entered at {}; window [{}, \
              {}]), mission time {:.0} s, IFP {:.1}\n  \
              planning: {} windows, {:.1} / {:.1} / {:.1} ms (median / p99 / max), fallbacks: \
@@ -197,6 +246,7 @@ impl Report {
             self.planning.fallbacks.shifted,
             self.planning.fallbacks.braking,
         );
+        text.push_str(&unsearchable_summary(&self.unsearchable));
         if let Some(most) = self.planning.most_solids_in_window {
             let left_out = self.planning.fallbacks.solids_left_out.unwrap_or(0);
             let trust = self.planning.trust_region_m.map_or(String::new(), |r| {

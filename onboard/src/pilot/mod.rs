@@ -296,6 +296,15 @@ impl Pilot {
                         Resumed(flight)
                     );
                     log!("mission {}: {}", mission.name(), FlownWith(flight));
+                    for u in &mission.unsearchable {
+                        log!(
+                            "mission {}: not searched (partial search): {} {} face: {}",
+                            mission.name(),
+                            u.object,
+                            u.face.name(),
+                            u.reason
+                        );
+                    }
                 }
                 Err(e) => {
                     log!("mission {} cannot be flown: {e}", mission.name());

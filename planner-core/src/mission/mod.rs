@@ -14,6 +14,7 @@ mod error;
 #[cfg(feature = "std")]
 mod file;
 mod fleet;
+mod partial;
 pub mod spec;
 #[cfg(feature = "serde")]
 mod upload;
@@ -25,6 +26,7 @@ pub use error::{FieldPath, MissionError, Problem};
 #[cfg(feature = "std")]
 pub use file::LoadError;
 pub use fleet::Member;
+pub use partial::Unsearchable;
 pub use spec::{
     BoxSpec, CameraSpec, FlightPlanSpec, GoalSpec, MemberSpec, MissionSpec, Name, ObjectSpec,
     ObjectiveSpec, ObstacleSpec, StartSpec, VehicleSpec, FLIGHT_PLAN_VERSION,
@@ -128,11 +130,15 @@ pub struct Mission {
     pub weights: Weights,
     /// Mission horizon `T`, steps.
     pub horizon_steps: u16,
+    /// The faces a partial search left out, each with why it cannot be searched (empty
+    /// unless the spec asks for a partial search; docs/design.md §17).
+    pub unsearchable: Vec<Unsearchable, { crate::limits::MAX_LEFT_OUT }>,
 }
 
 impl Mission {
-    /// Validates `spec`: the one place a mission is checked.
-    pub fn new(spec: MissionSpec) -> Result<Self, MissionError> {
+    /// Validates `spec` as it is (the one place a mission is checked; [`Mission::new`] calls
+    /// it). A refusal by one object's face check sets `refused` to that object's index.
+    fn validated(spec: MissionSpec, refused: &mut Option<usize>) -> Result<Self, MissionError> {
         let s = &spec;
         if s.name.is_empty() {
             return Err(MissionError::at("name", Problem::Empty));
@@ -240,7 +246,8 @@ impl Mission {
         }
         for (i, object) in objects.iter().enumerate() {
             let builder = zone_builder(object, &camera, &envelope, &sight);
-            check_zones(i, object, &builder, &zone_specs, &sight_names)?;
+            check_zones(i, object, &builder, &zone_specs, &sight_names)
+                .inspect_err(|_| *refused = Some(i))?;
         }
 
         // What the vehicle's centre must stay out of (O_1, O_2), with the solids' names.
@@ -306,7 +313,8 @@ impl Mission {
             }
             for (i, object) in objects.iter().enumerate() {
                 let builder = zone_builder(object, &camera, &envelope, &sight);
-                check_reach(i, object, &builder, &zone_specs, reach, (&solids, &names))?;
+                check_reach(i, object, &builder, &zone_specs, reach, (&solids, &names))
+                    .inspect_err(|_| *refused = Some(i))?;
             }
             Ok(())
         })
@@ -366,6 +374,7 @@ impl Mission {
                 input_fluctuation: s.objective.w_energy,
             },
             horizon_steps: s.horizon_steps,
+            unsearchable: Vec::new(),
             spec,
         })
     }

@@ -79,6 +79,11 @@ pub struct MissionSpec {
     /// safety margin more (docs/design.md §16).
     #[cfg_attr(feature = "serde", serde(default))]
     pub separation_m: Option<f64>,
+    /// Search what can be searched: a face that cannot be (hidden from every zone, no zone
+    /// meeting `Q`, a cell cut off) is left out and reported, instead of the mission being
+    /// refused (docs/design.md §17).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub partial_search: bool,
     /// The world box every position must stay in.
     pub world: BoxSpec,
     /// The vehicle model (eq `agent_dynamics` and its bounds).
@@ -205,6 +210,24 @@ pub struct ObjectSpec {
     pub faces: Vec<FaceDir, MAX_FACES>,
     /// Required detection probability `Q` (eq S_5).
     pub q: f64,
+}
+
+impl ObjectSpec {
+    /// The object as an obstacle of one part, named as it is: what it is to a vehicle that
+    /// does not search it (a fleet's other vehicles, a partial search that left all of its
+    /// faces out).
+    pub fn as_obstacle(&self) -> ObstacleSpec {
+        let mut parts = Vec::new();
+        // Cannot fail: one part.
+        let _ = parts.push(BoxSpec {
+            min: self.min,
+            max: self.max,
+        });
+        ObstacleSpec {
+            name: self.name.clone(),
+            parts,
+        }
+    }
 }
 
 /// An obstacle: a compound of cuboids (sec 4.3).
