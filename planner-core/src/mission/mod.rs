@@ -14,6 +14,7 @@ mod error;
 #[cfg(feature = "std")]
 mod file;
 mod fleet;
+mod objects;
 mod partial;
 pub mod spec;
 #[cfg(feature = "serde")]
@@ -21,11 +22,12 @@ mod upload;
 
 use heapless::Vec;
 
-use checks::{cuboid, finite, in_range, non_negative, positive};
+use checks::{cuboid, in_range, non_negative, positive};
 pub use error::{FieldPath, MissionError, Problem};
 #[cfg(feature = "std")]
 pub use file::LoadError;
 pub use fleet::Member;
+use objects::{check_reach, check_zones, validate_object, zone_error};
 pub use partial::Unsearchable;
 pub use spec::{
     BoxSpec, CameraSpec, FlightPlanSpec, GoalSpec, MemberSpec, MissionSpec, Name, ObjectSpec,
@@ -42,7 +44,7 @@ use crate::limits::{
     MAX_FACES, MAX_GOAL_CELLS, MAX_HORIZON_STEPS, MAX_OBSTACLE_BOXES, MAX_OBSTACLE_PARTS,
     MAX_SOLIDS, MAX_VEHICLES, MAX_ZONES,
 };
-use crate::zones::{quantised_specs, Zone, ZoneBuilder, ZoneError, ZoneIndex, ZoneSpec};
+use crate::zones::{quantised_specs, Zone, ZoneBuilder, ZoneIndex, ZoneSpec};
 
 /// An object of interest: at least one of its zones guarantees its `Q`.
 ///
@@ -549,212 +551,6 @@ fn zone_specs(c: &CameraSpec, camera: &Camera) -> Result<Vec<ZoneSpec, MAX_ZONES
                 }
             }
             Ok(table.clone())
-        }
-    }
-}
-
-fn validate_object(
-    i: usize,
-    o: &ObjectSpec,
-    world: &Cuboid,
-) -> Result<ObjectOfInterest, MissionError> {
-    let c = cuboid(
-        format_args!("objects[{i}]"),
-        &BoxSpec {
-            min: o.min,
-            max: o.max,
-        },
-    )?;
-    if !world.encloses(&c) {
-        return Err(MissionError::at(
-            format_args!("objects[{i}]"),
-            Problem::OutsideWorld,
-        ));
-    }
-    if o.faces.is_empty() {
-        return Err(MissionError::at(
-            format_args!("objects[{i}].faces"),
-            Problem::Empty,
-        ));
-    }
-    for (k, face) in o.faces.iter().enumerate() {
-        if o.faces[..k].contains(face) {
-            return Err(MissionError::at(
-                format_args!("objects[{i}].faces"),
-                Problem::DuplicateFace(*face),
-            ));
-        }
-    }
-    let q = finite(format_args!("objects[{i}].q"), o.q)?;
-    if !(q > 0.0 && q <= 1.0) {
-        return Err(MissionError::at(
-            format_args!("objects[{i}].q"),
-            Problem::OutOfRangeAbove {
-                value: q,
-                min: 0.0,
-                max: 1.0,
-            },
-        ));
-    }
-    Ok(ObjectOfInterest {
-        name: o.name.clone(),
-        cuboid: c,
-        faces: o.faces.clone(),
-        q,
-    })
-}
-
-/// Refuses object `i` unless one of its zones that guarantees its `Q` (with every cell in
-/// view) has every cell's region within `reach` of the start; names the first cell whose
-/// region is not, in the nearest such zone, and the solid that fills its region if one does
-/// (`inflated`: the inflated solids and their names).
-fn check_reach(
-    i: usize,
-    o: &ObjectOfInterest,
-    builder: &ZoneBuilder<'_>,
-    zone_specs: &[ZoneSpec],
-    reach: &Reach,
-    inflated: (&[Cuboid], &[Name]),
-) -> Result<(), MissionError> {
-    let mut first_cut_off = None;
-    for (k, spec) in zone_specs.iter().enumerate() {
-        let zone = builder
-            .zone(ZoneIndex(k as u8), spec)
-            .map_err(|e| zone_error(format_args!("objects[{i}]"), e))?;
-        if !zone.meets_q {
-            continue;
-        }
-        let cut_off = zone
-            .cubes
-            .iter()
-            .find(|c| !c.interior.is_some_and(|r| reach.reaches(&r)));
-        match cut_off {
-            None => return Ok(()),
-            Some(c) => {
-                first_cut_off.get_or_insert((k, *c));
-            }
-        }
-    }
-    // `check_zones` ran first: some zone meets Q, so one was cut off.
-    let Some((k, c)) = first_cut_off else {
-        return Ok(());
-    };
-    let face_index = o.faces.iter().position(|&f| f == c.face).unwrap_or(0);
-    let zone = u8::try_from(k + 1).unwrap_or(u8::MAX);
-    // A region with no free point is filled by solids; name the one that meets it first.
-    let (solids, names) = inflated;
-    let filled_by = c
-        .interior
-        .filter(|r| r.free_point(solids).is_none())
-        .and_then(|r| solids.iter().position(|s| s.intersection(&r).is_some()));
-    let problem = match filled_by {
-        Some(b) => Problem::CellRegionFilled {
-            face: c.face,
-            cell: c.cell,
-            zone,
-            blocker: names.get(b).cloned().unwrap_or_default(),
-        },
-        None => Problem::CellUnreachable {
-            face: c.face,
-            cell: c.cell,
-            zone,
-        },
-    };
-    Err(MissionError::at(
-        format_args!("objects[{i}] `{}` faces[{face_index}]", o.name),
-        problem,
-    ))
-}
-
-/// Refuses object `i` unless one of its zones guarantees its `Q` over all its faces with
-/// every cell in view; `names` are those of `builder.solids`.
-fn check_zones(
-    i: usize,
-    o: &ObjectOfInterest,
-    builder: &ZoneBuilder<'_>,
-    zone_specs: &[ZoneSpec],
-    names: &[Name],
-) -> Result<(), MissionError> {
-    // The best guarantee of any zone over `faces`, one zone at a time: a zone is large, and
-    // only its guarantee is kept.
-    let best_over = |faces: &[FaceDir], solids: &[Cuboid]| -> Result<(f64, bool), MissionError> {
-        let builder = ZoneBuilder {
-            faces,
-            solids,
-            ..*builder
-        };
-        let (mut best, mut met) = (0.0_f64, false);
-        for (k, spec) in zone_specs.iter().enumerate() {
-            let zone = builder
-                .zone(ZoneIndex(k as u8), spec)
-                .map_err(|e| zone_error(format_args!("objects[{i}]"), e))?;
-            met |= zone.meets_q;
-            best = best.max(zone.p_guaranteed);
-        }
-        Ok((best, met))
-    };
-    let solids = builder.solids;
-    let (best, met) = best_over(&o.faces, solids)?;
-    if met {
-        return Ok(());
-    }
-    // A zone that would meet Q but for line of sight: name the first cell it hides.
-    let (_, met_in_the_open) = best_over(&o.faces, &[])?;
-    if met_in_the_open {
-        let open = ZoneBuilder {
-            solids: &[],
-            ..*builder
-        };
-        let hidden = zone_specs.iter().enumerate().find_map(|(k, spec)| {
-            let meets = open.zone(ZoneIndex(k as u8), spec).is_ok_and(|z| z.meets_q);
-            meets
-                .then(|| builder.hidden_cell(spec).map(|h| (k, h)))
-                .flatten()
-        });
-        if let Some((k, h)) = hidden {
-            let face_index = o.faces.iter().position(|&f| f == h.face).unwrap_or(0);
-            return Err(MissionError::at(
-                format_args!("objects[{i}] `{}` faces[{face_index}]", o.name),
-                Problem::CellHidden {
-                    face: h.face,
-                    cell: h.cell,
-                    zone: u8::try_from(k + 1).unwrap_or(u8::MAX),
-                    blocker: names.get(h.blocker).cloned().unwrap_or_default(),
-                },
-            ));
-        }
-    }
-    // Name the face that holds the guarantee down, and what the others reach without it.
-    let mut face = (FaceDir::Top, f64::INFINITY);
-    for &f in &o.faces {
-        let (p, _) = best_over(&[f], solids)?;
-        if p < face.1 {
-            face = (f, p);
-        }
-    }
-    let others: Vec<FaceDir, MAX_FACES> =
-        o.faces.iter().copied().filter(|&f| f != face.0).collect();
-    let others_best = if others.is_empty() {
-        None
-    } else {
-        Some(best_over(&others, solids)?.0)
-    };
-    Err(MissionError::at(
-        format_args!("objects[{i}].q"),
-        Problem::NoZoneMeetsQ {
-            q: o.q,
-            best,
-            face: face.0,
-            face_best: face.1,
-            others_best,
-        },
-    ))
-}
-
-fn zone_error(field: impl core::fmt::Display, e: ZoneError) -> MissionError {
-    match e {
-        ZoneError::Capacity { limit, max } => {
-            MissionError::at(field, Problem::Capacity { limit, max })
         }
     }
 }
