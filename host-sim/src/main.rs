@@ -264,15 +264,10 @@ fn load(path: &PathBuf) -> Result<Mission, Exit> {
 fn main() -> ExitCode {
     // clap exits 2 on a refused command line itself.
     let cli = Cli::parse();
-    // `fly` keeps SIGINT and SIGTERM to end its flight cleanly (its iceoryx2 ports, its
-    // onboard children: link/src/signals.rs); the other commands hold no shared resource and
-    // keep the signals' default, so that a long `plan` stops at once when asked.
-    if matches!(cli.command, Command::Fly(_)) {
-        if let Err(e) = searchplan_link::signals::install() {
-            eprintln!("host-sim: {e}");
-            return Exit::CannotFly.into();
-        }
-    }
+    // Only a flight keeps SIGINT and SIGTERM, to end cleanly (its iceoryx2 ports, its
+    // onboard children): `fly::fly` installs the handlers before it opens its ports
+    // (link/src/signals.rs). Until then, and in every other command, nothing is shared and
+    // the signals keep their default, so that a long `plan` or rehearsal stops at once.
     run(cli).into()
 }
 

@@ -16,7 +16,7 @@
 
 use core::time::Duration;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, LazyLock};
+use std::sync::{Arc, LazyLock, Mutex};
 
 use iceoryx2::prelude::*;
 
@@ -31,9 +31,18 @@ pub struct InstallError {
     reason: std::io::Error,
 }
 
-/// Installs the handlers that keep SIGINT and SIGTERM (see the module's header). Call it at
-/// the start of `main`, before any iceoryx2 node exists.
+/// Whether [`install`] ran.
+static INSTALLED: Mutex<bool> = Mutex::new(false);
+
+/// Installs the handlers that keep SIGINT and SIGTERM (see the module's header), once: a
+/// later call does nothing. Call it before any iceoryx2 node exists: at the start of `main`,
+/// or where a process that worked without shared resources until then opens its ports
+/// (`host-sim fly` after its rehearsal, which a signal ends at once).
 pub fn install() -> Result<(), InstallError> {
+    let mut installed = INSTALLED.lock().unwrap_or_else(|e| e.into_inner());
+    if *installed {
+        return Ok(());
+    }
     // iceoryx2 installs its handlers here, if it has not yet; a signal caught by them since
     // is read once, below, after ours are in place.
     let before = iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
@@ -44,6 +53,7 @@ pub fn install() -> Result<(), InstallError> {
     if before {
         REQUESTED.store(true, Ordering::Relaxed);
     }
+    *installed = true;
     Ok(())
 }
 

@@ -1,6 +1,7 @@
 //! The link across the processes (docs/protocol.md): one writer per service, the flight
 //! controller's run id, dead nodes cleaned at start and nothing left after a clean exit.
 
+use std::os::unix::process::ExitStatusExt;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -257,6 +258,65 @@ fn an_onboard_sent_sigint_or_sigterm_while_it_makes_its_ports_stops_cleanly() {
         assert!(status.success(), "signal {signal}: {status:?}");
     }
     assert_eq!(shared_memory_of(&iso.prefix), Vec::<String>::new());
+}
+
+#[test]
+fn a_flight_asked_to_stop_stops_at_once_in_its_rehearsal_and_cleanly_in_flight() {
+    let iso = Isolation::new("flystop");
+    // In the rehearsal (paper-q09's takes minutes) nothing is shared yet: the signal ends
+    // host-sim at once, by its default.
+    let mut fly = iso
+        .fly_command("missions/paper-q09.toml", &[])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    let status = stopped(&mut fly, libc::SIGTERM);
+    assert_eq!(status.signal(), Some(libc::SIGTERM), "{status:?}");
+    assert_eq!(shared_memory_of(&iso.prefix), Vec::<String>::new());
+    // In flight (real time, so that it lasts) the flight ends cleanly: its onboard child
+    // stopped, nothing left in the shared-memory folder.
+    let mut fly = iso
+        .fly_command(SIDE, &["--no-rehearsal", "--speed", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while shared_memory_of(&iso.prefix).len() < 2 {
+        assert!(Instant::now() < deadline, "the flight did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    let status = stopped(&mut fly, libc::SIGINT);
+    assert_eq!(status.signal(), None, "ended by its handler: {status:?}");
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while !shared_memory_of(&iso.prefix).is_empty() {
+        assert!(
+            Instant::now() < deadline,
+            "left: {:?}",
+            shared_memory_of(&iso.prefix)
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Sends `signal` to `child` and waits for it, at most 10 s.
+fn stopped(child: &mut std::process::Child, signal: i32) -> std::process::ExitStatus {
+    // SAFETY: kill(2) on the pid of a child we have not reaped.
+    unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+    let deadline = Instant::now() + Duration::from_secs(10);
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        if Instant::now() > deadline {
+            stop(child, libc::SIGKILL);
+            panic!("ran on for 10 s after signal {signal}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
 }
 
 /// The static configs in `services` of services being set up (iceoryx2 0.10 gives them the

@@ -16,6 +16,9 @@ use crate::report::WriteError;
 /// Why `fly` could not fly.
 #[derive(Debug, thiserror::Error)]
 pub enum FlyError {
+    /// The SIGINT and SIGTERM handlers a flight needs could not be installed.
+    #[error(transparent)]
+    Signals(#[from] searchplan_link::signals::InstallError),
     /// The ground rehearsal of the candidates failed.
     #[error("rehearsal: {0}")]
     Rehearsal(#[source] PlanError),

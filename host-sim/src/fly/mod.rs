@@ -91,6 +91,9 @@ pub fn rehearse_for_onboard(
 /// Flies `mission` against onboard: a child onboard reads it, flight plan included, from
 /// `mission.toml` in the root folder; a connected one has it uploaded.
 pub fn fly(mission: &Mission, opts: &FlyOptions) -> Result<FlownFlight, FlyError> {
+    // From here on SIGINT and SIGTERM end the flight cleanly, never lost (before, nothing is
+    // shared and they end the process at once).
+    searchplan_link::signals::install()?;
     // The route onboard flies: its own defaults, as the mission's flight plan amends them.
     let (route, _) = plan_flight(mission, &HorizonSettings::default(), &Searched::default())
         .map_err(FlyError::Route)?;
