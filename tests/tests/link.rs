@@ -242,19 +242,7 @@ fn an_onboard_sent_sigint_or_sigterm_while_it_makes_its_ports_stops_cleanly() {
         while std::fs::read_dir(&services).map_or(true, |mut d| d.next().is_none()) {
             assert!(Instant::now() < deadline, "onboard made no service in 30 s");
         }
-        // SAFETY: kill(2) on the pid of a child we have not reaped.
-        unsafe { libc::kill(onboard.id() as libc::pid_t, signal) };
-        let deadline = Instant::now() + Duration::from_secs(10);
-        let status = loop {
-            if let Some(status) = onboard.try_wait().unwrap() {
-                break status;
-            }
-            if Instant::now() > deadline {
-                stop(&mut onboard, libc::SIGKILL);
-                panic!("onboard ran on for 10 s after signal {signal}");
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        };
+        let status = stopped(&mut onboard, signal);
         assert!(status.success(), "signal {signal}: {status:?}");
     }
     assert_eq!(shared_memory_of(&iso.prefix), Vec::<String>::new());
