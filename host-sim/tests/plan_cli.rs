@@ -202,10 +202,12 @@ fn two_objects_are_both_searched() {
 }
 
 #[test]
-fn a_long_plan_stops_at_once_on_sigterm_or_sigint() {
+fn a_long_plan_stops_at_once_on_sigterm() {
     // paper-q09's rehearsal runs for minutes; asked to stop a second in, `plan` must end
-    // within seconds, by the signal (it holds no shared resource to clean up).
-    for signal in [libc::SIGTERM, libc::SIGINT] {
+    // within seconds, by the signal (it holds no shared resource to clean up). SIGTERM
+    // only: `plan` keeps SIGINT's inherited disposition, as any command does, and a shell
+    // that starts a job in the background (CI under `nohup`, say) has it ignored.
+    for signal in [libc::SIGTERM] {
         let out = std::env::temp_dir().join(format!("host-sim-stop-{}", std::process::id()));
         let mut child = Command::new(env!("CARGO_BIN_EXE_host-sim"))
             .args(["plan", "missions/paper-q09.toml", "--out"])
