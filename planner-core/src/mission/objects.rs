@@ -99,7 +99,6 @@ pub(super) fn check_reach(
     let Some((k, c)) = first_cut_off else {
         return Ok(());
     };
-    let face_index = o.faces.iter().position(|&f| f == c.face).unwrap_or(0);
     let zone = u8::try_from(k + 1).unwrap_or(u8::MAX);
     // A region with no free point is filled by solids; name the one that meets it first.
     let (solids, names) = inflated;
@@ -120,10 +119,7 @@ pub(super) fn check_reach(
             zone,
         },
     };
-    Err(MissionError::at(
-        format_args!("objects[{i}] `{}` faces[{face_index}]", o.name),
-        problem,
-    ))
+    Err(face_error(i, &o.name, &o.faces, c.face, problem))
 }
 
 /// Refuses object `i` unless one of its zones guarantees its `Q` over all its faces with
@@ -172,9 +168,11 @@ pub(super) fn check_zones(
                 .flatten()
         });
         if let Some((k, h)) = hidden {
-            let face_index = o.faces.iter().position(|&f| f == h.face).unwrap_or(0);
-            return Err(MissionError::at(
-                format_args!("objects[{i}] `{}` faces[{face_index}]", o.name),
+            return Err(face_error(
+                i,
+                &o.name,
+                &o.faces,
+                h.face,
                 Problem::CellHidden {
                     face: h.face,
                     cell: h.cell,
@@ -217,4 +215,17 @@ pub(super) fn zone_error(field: impl core::fmt::Display, e: ZoneError) -> Missio
             MissionError::at(field, Problem::Capacity { limit, max })
         }
     }
+}
+
+/// `problem` of `face` of object `i`, `name`, whose faces are `faces`: the field names the
+/// face by its index in the object's list, as the file counts it.
+pub(super) fn face_error(
+    i: usize,
+    name: &Name,
+    faces: &[FaceDir],
+    face: FaceDir,
+    problem: Problem,
+) -> MissionError {
+    let k = faces.iter().position(|&f| f == face).unwrap_or(0);
+    MissionError::at(format_args!("objects[{i}] `{name}` faces[{k}]"), problem)
 }

@@ -3,6 +3,7 @@
 
 use heapless::Vec;
 
+use super::objects::face_error;
 use super::spec::{MissionSpec, Name};
 use super::{Mission, MissionError, Problem};
 use crate::geometry::FaceDir;
@@ -68,15 +69,13 @@ fn in_the_file(
     face: FaceDir,
     error: &MissionError,
 ) -> MissionError {
-    let i = spec.objects.iter().position(|o| &o.name == object);
-    let k = i.and_then(|i| spec.objects[i].faces.iter().position(|&f| f == face));
-    let (Some(i), Some(k)) = (i, k) else {
+    let Some(i) = spec.objects.iter().position(|o| &o.name == object) else {
         return error.clone();
     };
     let problem = error.problem.clone();
     match problem {
         Problem::NoZoneMeetsQ { .. } => MissionError::at(format_args!("objects[{i}].q"), problem),
-        _ => MissionError::at(format_args!("objects[{i}] `{object}` faces[{k}]"), problem),
+        _ => face_error(i, object, &spec.objects[i].faces, face, problem),
     }
 }
 
