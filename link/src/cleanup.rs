@@ -257,17 +257,13 @@ fn remove_orphaned_node(config: &Config, id: u128) -> bool {
     if process_alive(UniqueSystemId::from(id).pid().value()) {
         return false;
     }
-    let services = PathBuf::from(g.service_dir().to_string());
-    let (prefix, suffix) = (
-        g.prefix.to_string(),
-        g.service.static_config_storage_suffix.to_string(),
-    );
     let on_a_service = service_tags(config, id)
         .iter()
-        .any(|hash| services.join(format!("{prefix}{hash}{suffix}")).exists());
+        .any(|hash| static_config(config, hash).exists());
     if on_a_service {
         return false;
     }
+    let prefix = g.prefix.to_string();
     let folder = PathBuf::from(g.node_dir().to_string());
     let node = folder.join(id.to_string());
     let files = remove_files(&node, |name| name.starts_with(&prefix));
@@ -321,18 +317,22 @@ fn service_tags(config: &Config, node_id: u128) -> Vec<String> {
         .collect()
 }
 
+/// The static config file of the service `hash` (`services/<prefix><hash><suffix>`): there
+/// while the service exists.
+fn static_config(config: &Config, hash: &str) -> PathBuf {
+    let g = &config.global;
+    PathBuf::from(g.service_dir().to_string()).join(format!(
+        "{}{hash}{}",
+        g.prefix, g.service.static_config_storage_suffix
+    ))
+}
+
 /// Removes the static config of each of `services` that is still being set up (its creator,
 /// a dead node, will never finish it); returns how many were removed.
 fn remove_stuck_services(config: &Config, services: &[String]) -> usize {
-    let g = &config.global;
-    let folder = PathBuf::from(g.service_dir().to_string());
-    let (prefix, suffix) = (
-        g.prefix.to_string(),
-        g.service.static_config_storage_suffix.to_string(),
-    );
     services
         .iter()
-        .map(|hash| folder.join(format!("{prefix}{hash}{suffix}")))
+        .map(|hash| static_config(config, hash))
         .filter(|path| {
             std::fs::symlink_metadata(path)
                 .is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o7777 == IN_CREATION_MODE)
