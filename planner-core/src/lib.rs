@@ -12,6 +12,7 @@
 //! | eq `agent_dynamics`, condensed dynamics of Program P2 | [`dynamics`] |
 //! | eqs `camera_model`, `pd`, `conf` (sec 4.2) | [`camera`] |
 //! | 3D zone construction (sec 5.2.1) | [`zones`] |
+//! | the searchable surface of a compound object of interest (sec 3) | [`surface`] |
 //! | line of sight from a zone region to its cell (not in the paper) | [`visibility`] |
 //! | where the vehicle can go: free space reachable from the start (not in the paper) | [`free_space`] |
 //! | mission specification (sec 5, 6.1) | [`mission`] |
@@ -45,6 +46,7 @@ pub mod mission;
 pub mod progress;
 pub mod reach;
 pub mod sequence;
+pub mod surface;
 pub mod travel;
 pub mod visibility;
 pub mod zones;

@@ -5,17 +5,24 @@
 //! these is refused with an error naming the limit; nothing is ever truncated.
 
 /// Objects of interest in one mission: a city block with a few buildings searched among
-/// many (docs/design.md §15).
+/// many (docs/design.md §15). A compound object counts once per piece of its searched
+/// surface ([`crate::surface`], docs/design.md §18).
 pub const MAX_OBJECTS: usize = 16;
 /// Obstacles in one mission (each a compound object of up to [`MAX_OBSTACLE_PARTS`] cuboids,
 /// [`MAX_OBSTACLE_BOXES`] in all).
 pub const MAX_OBSTACLES: usize = 64;
-/// Cuboids that make one compound obstacle.
+/// Cuboids that make one compound obstacle, or one compound object of interest.
 pub const MAX_OBSTACLE_PARTS: usize = 4;
 /// Cuboids of all the obstacles of one mission together, compound parts included.
 pub const MAX_OBSTACLE_BOXES: usize = 64;
-/// Solid cuboids in one mission: every obstacle part and every object of interest.
-pub const MAX_SOLIDS: usize = MAX_OBSTACLE_BOXES + MAX_OBJECTS;
+/// Cuboids of all the objects of interest of one mission together, the parts of compound
+/// ones included (each of up to [`MAX_OBSTACLE_PARTS`]).
+pub const MAX_OBJECT_BOXES: usize = 16;
+/// Exposed rectangles of one face of one part of a compound object of interest
+/// ([`crate::surface`]).
+pub const MAX_FACE_RECTS: usize = 16;
+/// Solid cuboids in one mission: every obstacle part and every part of an object of interest.
+pub const MAX_SOLIDS: usize = MAX_OBSTACLE_BOXES + MAX_OBJECT_BOXES;
 /// Vehicles of one fleet (docs/design.md §16).
 pub const MAX_VEHICLES: usize = 8;
 /// Cells a fleet's goal region is cut into, one per vehicle at least (docs/design.md §16).
@@ -44,5 +51,6 @@ pub const MAX_MISSION_FILE_BYTES: usize = 1 << 20;
 /// `source()`, keeps the whole text).
 pub const MAX_PARSE_MESSAGE_CHARS: usize = 2000;
 /// Bytes of a postcard-encoded mission upload: a mission at every capacity above, with
-/// names of [`MAX_NAME_BYTES`], encodes into 7.2 kB (`tests/mission_upload.rs`).
+/// names of [`MAX_NAME_BYTES`] and objects of [`MAX_OBSTACLE_PARTS`] parts, encodes into
+/// 9.6 kB (`tests/mission_upload.rs`).
 pub const MAX_MISSION_BYTES: usize = 16384;
