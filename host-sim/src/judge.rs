@@ -370,7 +370,7 @@ fn judge_object(
         .map(|&dir| judge_face(camera, &object.cuboid.face(dir), object.q, samples, solids))
         .collect();
     ObjectVerdict {
-        name: object.name.as_str().to_owned(),
+        name: object.label().to_string(),
         q: object.q,
         searched: faces.iter().all(|f| f.searched),
         faces,
@@ -408,12 +408,18 @@ fn solids(mission: &Mission) -> Vec<Solid<'_>> {
                 inflated: c.inflated(radius),
             })
     });
-    let objects = mission.objects.iter().map(|o| Solid {
-        kind: SolidKind::Object,
-        name: o.name.as_str(),
-        part: 0,
-        raw: o.cuboid,
-        inflated: o.cuboid.inflated(radius),
+    let objects = mission.object_shapes.iter().flat_map(|o| {
+        o.shape
+            .parts
+            .iter()
+            .enumerate()
+            .map(move |(part, c)| Solid {
+                kind: SolidKind::Object,
+                name: o.name.as_str(),
+                part,
+                raw: *c,
+                inflated: c.inflated(radius),
+            })
     });
     obstacles.chain(objects).collect()
 }

@@ -63,7 +63,7 @@ impl ZonesReport {
                 .objects
                 .iter()
                 .map(|o| ObjectZones {
-                    name: o.name.as_str().to_owned(),
+                    name: o.label().to_string(),
                     q: o.q,
                     faces: o.faces.iter().map(|f| f.name()).collect(),
                     zones: mission.zones(o).iter().map(ZoneRow::new).collect(),

@@ -16,8 +16,9 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// The version of this contract; bumped on any change to a type below.
-pub const CONTRACT_VERSION: u16 = 6;
+/// The version of this contract; bumped on any change to a type below, or to the mission
+/// specification an upload carries (7: objects of interest may be a union of parts).
+pub const CONTRACT_VERSION: u16 = 7;
 
 /// A message from a peer built on another contract version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

@@ -11,7 +11,8 @@ use planner_core::horizon::{
     look_direction, plan_flight, Horizon, HorizonSettings, PlanError, PlanSource, StepReport,
     Trigger,
 };
-use planner_core::mission::{Mission, Name, StartSpec};
+use planner_core::limits::MAX_NAME_BYTES;
+use planner_core::mission::{Mission, ObjectOfInterest, StartSpec};
 use planner_core::route::{Route, Searched};
 use planner_core::window::WindowPlan;
 
@@ -69,6 +70,18 @@ impl Period {
     }
 }
 
+/// An object's label in a message, without the heap: its name and `#k` for a piece.
+pub type Label = heapless::String<{ MAX_NAME_BYTES + 4 }>;
+
+/// The label of `object` ([`ObjectOfInterest::label`]).
+fn label(object: &ObjectOfInterest) -> Label {
+    use core::fmt::Write;
+    let mut out = Label::new();
+    // Cannot fail: a name and `#` and a piece number of up to three digits.
+    let _ = write!(out, "{}", object.label());
+    out
+}
+
 /// Why a flight cannot start.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
@@ -78,7 +91,7 @@ pub enum StartError {
     /// A region on the route is no deeper than the state estimate's margin on some side.
     #[error(
         "the state estimate's margin of {margin_m:.2} m is not less than the half-depth of \
-         {half_depth_m:.2} m of a region of object {object:?} ({face:?} face): no picture of \
+         {half_depth_m:.2} m of a region of object `{object}` ({face:?} face): no picture of \
          it could be counted (a smaller sensor deviation or bias would fly it)"
     )]
     RegionTooShallow {
@@ -86,8 +99,8 @@ pub enum StartError {
         margin_m: f64,
         /// Half the smallest extent of the shallowest region, metres.
         half_depth_m: f64,
-        /// The object's name.
-        object: Name,
+        /// The object's label ([`planner_core::mission::ObjectOfInterest::label`]).
+        object: Label,
         /// The face its cell lies on.
         face: FaceDir,
     },
@@ -155,7 +168,7 @@ impl Flight {
                 return Err(StartError::RegionTooShallow {
                     margin_m: picture_margin_m,
                     half_depth_m,
-                    object: mission.objects[t.object].name.clone(),
+                    object: label(&mission.objects[t.object]),
                     face: t.face,
                 });
             }

@@ -403,14 +403,15 @@ fn share_mission(
     spec.partial_search = false;
     spec.objects.clear();
     for o in &mission.spec().objects {
-        // `work` counts the validated objects, which a partial search may have fewer of.
-        let index = mission.objects.iter().position(|v| v.name == o.name);
-        let faces: heapless::Vec<FaceDir, MAX_FACES> = o
-            .faces
-            .iter()
-            .copied()
-            .filter(|&face| index.is_some_and(|object| work.contains(&Work { object, face })))
-            .collect();
+        // `work` counts the validated objects, which a partial search may have fewer of, and
+        // a compound one more: one per piece of its surface, by its name. A face of the file
+        // is this vehicle's when a piece's face of that side is.
+        let mine = |face: FaceDir| {
+            work.iter()
+                .any(|w| w.face == face && mission.objects[w.object].name == o.name)
+        };
+        let faces: heapless::Vec<FaceDir, MAX_FACES> =
+            o.faces.iter().copied().filter(|&face| mine(face)).collect();
         if faces.is_empty() {
             spec.obstacles.push(o.as_obstacle()).map_err(|_| {
                 MissionError::at(

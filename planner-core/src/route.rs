@@ -18,7 +18,7 @@
 //! Needs no solver; it allocates (feature `std`).
 
 use crate::geometry::{Cuboid, FaceDir};
-use crate::mission::{Mission, Name};
+use crate::mission::Mission;
 use crate::sequence::{SequenceError, SequenceProblem};
 use crate::travel::{Airspace, TravelModel};
 use crate::zones::{CellIndex, Zone, ZoneIndex};
@@ -102,8 +102,8 @@ pub enum RouteError {
     /// No zone of this object that guarantees its `Q` has every region where the vehicle can
     /// be (validation has checked that one guarantees it).
     #[error(
-        "objects[{object}] `{name}`: no zone that guarantees its Q has every region where the \
-         vehicle can be{}",
+        "object `{name}`: no zone that guarantees its Q has every region where the vehicle \
+         can be{}",
         blocked.map(|(z, face)| format!(
             "; zone {}'s on the {} face lies inside an obstacle or object (inflated by the \
              vehicle radius and safety margin)",
@@ -112,10 +112,10 @@ pub enum RouteError {
         )).unwrap_or_default()
     )]
     NoUsableZone {
-        /// The object's index in the mission.
+        /// The object's index in [`Mission::objects`].
         object: usize,
-        /// Its name.
-        name: Name,
+        /// Its label ([`crate::mission::ObjectOfInterest::label`]).
+        name: String,
         /// The first region found inside a solid: its zone and the face it searches.
         blocked: Option<(ZoneIndex, FaceDir)>,
     },
@@ -186,7 +186,7 @@ pub fn plan_route_priced(
         }
         let (_, zone, cubes) = best.ok_or_else(|| RouteError::NoUsableZone {
             object: i,
-            name: object.name.clone(),
+            name: object.label().to_string(),
             blocked,
         })?;
         zones.push(zone);
@@ -246,13 +246,13 @@ mod tests {
         assert_eq!(source.to_string(), "a coordinate is NaN or infinite");
         let e = RouteError::NoUsableZone {
             object: 2,
-            name: "tower".try_into().unwrap(),
+            name: "tower".to_owned(),
             blocked: Some((ZoneIndex(0), FaceDir::West)),
         };
         assert!(e.source().is_none());
         assert!(
             e.to_string()
-                .starts_with("objects[2] `tower`: no zone that guarantees its Q")
+                .starts_with("object `tower`: no zone that guarantees its Q")
                 && e.to_string()
                     .contains("zone 1's on the west face lies inside"),
             "{e}"

@@ -26,7 +26,7 @@ const HANG_S: f64 = 2.0;
 const MAX_ERROR_CHARS: usize = MAX_PARSE_MESSAGE_CHARS + 200;
 
 /// Every mission of the repository.
-const SEEDS: [&str; 26] = [
+const SEEDS: [&str; 27] = [
     include_str!("../../missions/city-block.toml"),
     include_str!("../../missions/fleet-q09.toml"),
     include_str!("../../missions/fleet-two-objects.toml"),
@@ -35,6 +35,7 @@ const SEEDS: [&str; 26] = [
     include_str!("../../missions/own-compound-obstacle.toml"),
     include_str!("../../missions/own-dense-block.toml"),
     include_str!("../../missions/own-fenced-yard.toml"),
+    include_str!("../../missions/own-l-block.toml"),
     include_str!("../../missions/own-light-quad.toml"),
     include_str!("../../missions/own-long-block.toml"),
     include_str!("../../missions/own-moving-start.toml"),

@@ -69,7 +69,8 @@ fn malformed_uploads_are_refused_with_a_reason() {
 fn a_mission_at_every_capacity_fits_an_upload() {
     use planner_core::geometry::FaceDir;
     use planner_core::limits::{
-        MAX_FACES, MAX_NAME_BYTES, MAX_OBJECTS, MAX_OBSTACLES, MAX_OBSTACLE_BOXES, MAX_ZONES,
+        MAX_FACES, MAX_NAME_BYTES, MAX_OBJECTS, MAX_OBSTACLES, MAX_OBSTACLE_BOXES,
+        MAX_OBSTACLE_PARTS, MAX_ZONES,
     };
     use planner_core::mission::{BoxSpec, Name, ObstacleSpec};
     // A mission with a table of zones, to fill to MAX_ZONES.
@@ -99,6 +100,10 @@ fn a_mission_at_every_capacity_fits_an_upload() {
         object.faces.push(face).unwrap();
     }
     assert_eq!(object.faces.len(), MAX_FACES);
+    // Written as parts, every one of its MAX_OBSTACLE_PARTS: the most bytes an object can
+    // spend (validation would refuse more than MAX_OBJECT_BOXES in all; the wire does not).
+    let (min, max) = (object.min.take().unwrap(), object.max.take().unwrap());
+    (0..MAX_OBSTACLE_PARTS).for_each(|_| object.parts.push(BoxSpec { min, max }).unwrap());
     spec.objects.clear();
     (0..MAX_OBJECTS).for_each(|_| spec.objects.push(object.clone()).unwrap());
     let zones = spec.camera.zones.as_mut().unwrap();

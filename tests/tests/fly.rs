@@ -36,12 +36,8 @@ fn flies_as_rehearsed(name: &str) {
     assert_eq!(planning["fallbacks"]["solids_left_out"], 0, "{planning}");
     let most = planning["most_solids_in_window"].as_u64().expect("solids");
     let mission = Mission::load(format!("{ROOT}/missions/{name}.toml")).unwrap();
-    let solids = mission.objects.len()
-        + mission
-            .obstacles
-            .iter()
-            .map(|o| o.shape.parts.len())
-            .sum::<usize>();
+    // Every obstacle part and every part of an object of interest.
+    let solids = mission.sight_solids().len();
     assert!(most >= 1 && most as usize <= solids, "{most} of {solids}");
     for figure in ["trajectory.csv", "scene-top.svg", "position.svg"] {
         assert!(iso.out.join(figure).is_file(), "{figure}");
@@ -96,6 +92,7 @@ missions! {
     city_block => "city-block",
     own_compound_obstacle => "own-compound-obstacle",
     own_fenced_yard => "own-fenced-yard",
+    own_l_block => "own-l-block",
     own_light_quad => "own-light-quad",
     own_long_block => "own-long-block",
     own_moving_start => "own-moving-start",

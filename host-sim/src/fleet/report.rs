@@ -116,7 +116,7 @@ impl FleetReport {
                         .share
                         .work
                         .iter()
-                        .map(|w| format!("{}.{}", mission.objects[w.object].name, w.face.name()))
+                        .map(|w| format!("{}.{}", mission.objects[w.object].label(), w.face.name()))
                         .collect(),
                     estimated_time_s: f.share.estimated_time_s,
                     launch_step: f.launch_step,

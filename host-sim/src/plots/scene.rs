@@ -107,7 +107,7 @@ fn scene_legend(scene: &Scene<'_>) -> Vec<(Swatch, String)> {
     };
     let mut entries = vec![(boxed(WORLD, 0.0, 1.0), "world".to_owned())];
     for o in &scene.mission.objects {
-        let label = format!("{} (Q = {})", o.name.as_str(), o.q);
+        let label = format!("{} (Q = {})", o.label(), o.q);
         entries.push((boxed(OBJECT, 0.85, 1.0), label));
     }
     if !scene.mission.obstacles.is_empty() {
@@ -198,7 +198,8 @@ fn painted_boxes(scene: &Scene<'_>, view: View) -> Vec<(Solid, [(f64, f64); 2])>
         let interiors = z.cubes.iter().filter_map(|c| c.interior.as_ref());
         boxes.extend(interiors.map(|c| (Solid::Interior, c)));
     }
-    boxes.extend(m.objects.iter().map(|o| (Solid::Object, &o.cuboid)));
+    let parts = m.object_shapes.iter().flat_map(|o| o.shape.parts.iter());
+    boxes.extend(parts.map(|c| (Solid::Object, c)));
     let parts = m.obstacles.iter().flat_map(|o| o.shape.parts.iter());
     boxes.extend(parts.map(|c| (Solid::Obstacle, c)));
     let nearness = |c: &Cuboid| view.toward_viewer * c.center()[view.depth];

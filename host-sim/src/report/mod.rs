@@ -146,7 +146,7 @@ impl Report {
             .map(|(o, &z)| {
                 let zone = mission.zone(o, z);
                 ZoneChoice {
-                    object: o.name.as_str().to_owned(),
+                    object: o.label().to_string(),
                     zone: usize::from(z.0) + 1,
                     p_detect: zone.as_ref().map_or(0.0, |z| z.p_guaranteed),
                     cubes: zone.map_or(0, |z| z.cubes.len()),

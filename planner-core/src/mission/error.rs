@@ -224,6 +224,19 @@ pub enum Problem {
         /// The mission horizon.
         horizon: u16,
     },
+    /// An object of interest with neither `min` and `max` nor `parts`.
+    #[error("missing: give `min` and `max` for one cuboid, or `parts` for a union of cuboids")]
+    NoShape,
+    /// An object of interest with `parts` and `min` or `max`, or only one of `min`, `max`.
+    #[error("give `min` and `max` for one cuboid, or `parts` for a union of cuboids, not both")]
+    ShapeTwice,
+    /// No part of any face asked for is exposed: each lies against another part, or is
+    /// thinner than the geometry's tolerance (`planner_core::surface`).
+    #[error(
+        "none of these faces has an exposed area: each lies against another part, or is \
+         thinner than 1 nm"
+    )]
+    NothingExposed,
     /// Neither `[start]` nor `[[vehicles]]`.
     #[error("missing: give [start] for one vehicle or [[vehicles]] for a fleet")]
     NoStart,

@@ -41,25 +41,48 @@ use crate::dynamics::{Bounds3, Dynamics, State};
 use crate::free_space::Reach;
 use crate::geometry::{Compound, Cuboid, FaceDir};
 use crate::limits::{
-    MAX_FACES, MAX_GOAL_CELLS, MAX_HORIZON_STEPS, MAX_OBSTACLE_BOXES, MAX_OBSTACLE_PARTS,
-    MAX_SOLIDS, MAX_VEHICLES, MAX_ZONES,
+    MAX_FACES, MAX_GOAL_CELLS, MAX_HORIZON_STEPS, MAX_OBJECTS, MAX_OBJECT_BOXES,
+    MAX_OBSTACLE_BOXES, MAX_OBSTACLE_PARTS, MAX_SOLIDS, MAX_VEHICLES, MAX_ZONES,
 };
 use crate::zones::{quantised_specs, Zone, ZoneBuilder, ZoneIndex, ZoneSpec};
 
-/// An object of interest: at least one of its zones guarantees its `Q`.
+/// An object of interest, or one piece of the searched surface of a compound one
+/// ([`crate::surface`], docs/design.md §18): at least one of its zones guarantees its `Q`.
 ///
 /// Its zones are not stored here (a zone of [`crate::limits::MAX_CUBES_PER_ZONE`] cuboids is
 /// large): [`Mission::zones`] and [`Mission::zone`] build them, the same every time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjectOfInterest {
-    /// Its name.
+    /// The name of the object in the mission file.
     pub name: Name,
-    /// Its cuboid.
+    /// Which piece of that object's surface this is, from 1; 0 when the surface is one piece
+    /// (every single cuboid). [`ObjectOfInterest::label`] tells pieces apart.
+    pub piece: u8,
+    /// Its cuboid: the object's, or the part cut to the piece's faces.
     pub cuboid: Cuboid,
     /// The faces to search.
     pub faces: Vec<FaceDir, MAX_FACES>,
     /// Required detection probability `Q`.
     pub q: f64,
+}
+
+impl ObjectOfInterest {
+    /// Its name in reports: the object's, with `#k` for piece `k` of a compound one.
+    pub fn label(&self) -> Label<'_> {
+        Label(self)
+    }
+}
+
+/// [`ObjectOfInterest::label`]: `name`, or `name#k`.
+pub struct Label<'a>(&'a ObjectOfInterest);
+
+impl core::fmt::Display for Label<'_> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self.0.piece {
+            0 => f.write_str(&self.0.name),
+            k => write!(f, "{}#{k}", self.0.name),
+        }
+    }
 }
 
 /// An obstacle: a compound of cuboids.
@@ -112,8 +135,12 @@ pub struct Mission {
     pub camera: Camera,
     /// Where the zones lie (sec 5.2.1), zone 1 (nearest) first.
     pub zone_specs: Vec<ZoneSpec, MAX_ZONES>,
-    /// Objects of interest, with their zones.
+    /// Objects of interest: one per piece of each object's searched surface, in the file's
+    /// order (docs/design.md §18).
     pub objects: Vec<ObjectOfInterest, { crate::limits::MAX_OBJECTS }>,
+    /// The shape of each object of interest, by name, as the file gives it: solid as an
+    /// obstacle is, whatever of it is searched.
+    pub object_shapes: Vec<Obstacle, { crate::limits::MAX_OBJECTS }>,
     /// Obstacles.
     pub obstacles: Vec<Obstacle, { crate::limits::MAX_OBSTACLES }>,
     /// The initial state `x_0`: the first vehicle's, in a fleet.
@@ -234,30 +261,65 @@ impl Mission {
             });
         }
 
-        let mut objects = Vec::new();
+        // The pieces of each object's searched surface, with the index of the object in the
+        // file, and each object's shape (docs/design.md §18).
+        let mut objects: Vec<ObjectOfInterest, MAX_OBJECTS> = Vec::new();
+        let mut in_file: Vec<usize, MAX_OBJECTS> = Vec::new();
+        let mut object_shapes = Vec::new();
+        let mut object_boxes = 0;
         for (i, o) in s.objects.iter().enumerate() {
-            let _ = objects.push(validate_object(i, o, &world)?);
+            let (shape, pieces) = validate_object(i, o, &world)?;
+            object_boxes += shape.shape.parts.len();
+            if object_boxes > MAX_OBJECT_BOXES {
+                return Err(MissionError::at(
+                    format_args!("objects[{i}].parts"),
+                    Problem::Capacity {
+                        limit: "MAX_OBJECT_BOXES",
+                        max: MAX_OBJECT_BOXES,
+                    },
+                ));
+            }
+            let _ = object_shapes.push(shape);
+            for piece in pieces {
+                objects.push(piece).map_err(|_| {
+                    MissionError::at(
+                        format_args!("objects[{i}]"),
+                        Problem::Capacity {
+                            limit: "MAX_OBJECTS",
+                            max: MAX_OBJECTS,
+                        },
+                    )
+                })?;
+                let _ = in_file.push(i);
+            }
         }
         // What can hide a face from the camera: every solid, raw (docs/design.md §13).
         let mut sight: Vec<Cuboid, MAX_SOLIDS> = Vec::new();
         let mut sight_names: Vec<Name, MAX_SOLIDS> = Vec::new();
-        for (name, c) in named_solids(&obstacles, &objects) {
-            // Cannot fail: the obstacles' parts and the objects are within MAX_SOLIDS.
+        for (name, c) in named_solids(&obstacles, &object_shapes) {
+            // Cannot fail: the obstacles' parts and the objects' are within MAX_SOLIDS.
             let _ = sight.push(c);
             let _ = sight_names.push(name.clone());
         }
-        for (i, object) in objects.iter().enumerate() {
+        for (object, &i) in objects.iter().zip(&in_file) {
             let builder = zone_builder(object, &camera, &envelope, &sight);
-            check_zones(i, object, &builder, &zone_specs, &sight_names)
-                .inspect_err(|_| *refused = Some(i))?;
+            check_zones(
+                i,
+                object,
+                &s.objects[i].faces,
+                &builder,
+                &zone_specs,
+                &sight_names,
+            )
+            .inspect_err(|_| *refused = Some(i))?;
         }
 
         // What the vehicle's centre must stay out of (O_1, O_2), with the solids' names.
         let clearance = v.radius_m + v.safety_margin_m;
         let mut solids: Vec<Cuboid, MAX_SOLIDS> = Vec::new();
         let mut names: Vec<Name, MAX_SOLIDS> = Vec::new();
-        for (name, c) in named_solids(&obstacles, &objects) {
-            // Cannot fail: the obstacles' parts and the objects are within MAX_SOLIDS.
+        for (name, c) in named_solids(&obstacles, &object_shapes) {
+            // Cannot fail: the obstacles' parts and the objects' are within MAX_SOLIDS.
             let _ = solids.push(c.inflated(clearance));
             let _ = names.push(name.clone());
         }
@@ -313,10 +375,19 @@ impl Mission {
                     },
                 ));
             }
-            for (i, object) in objects.iter().enumerate() {
+            for (object, &i) in objects.iter().zip(&in_file) {
                 let builder = zone_builder(object, &camera, &envelope, &sight);
-                check_reach(i, object, &builder, &zone_specs, reach, (&solids, &names))
-                    .inspect_err(|_| *refused = Some(i))?;
+                let faces = &s.objects[i].faces;
+                check_reach(
+                    i,
+                    object,
+                    faces,
+                    &builder,
+                    &zone_specs,
+                    reach,
+                    (&solids, &names),
+                )
+                .inspect_err(|_| *refused = Some(i))?;
             }
             Ok(())
         })
@@ -361,6 +432,7 @@ impl Mission {
             camera,
             zone_specs,
             objects,
+            object_shapes,
             obstacles,
             start,
             fleet,
@@ -427,8 +499,8 @@ impl Mission {
         zone_builder(object, &self.camera, &self.envelope, &self.sight)
     }
 
-    /// Every obstacle part, then every object of interest, not inflated: what can hide a
-    /// face cell from the camera (docs/design.md §13).
+    /// Every obstacle part, then every part of each object of interest, not inflated: what
+    /// can hide a face cell from the camera (docs/design.md §13).
     pub fn sight_solids(&self) -> &[Cuboid] {
         &self.sight
     }
@@ -452,7 +524,7 @@ impl Mission {
     #[cfg(feature = "std")]
     pub fn inflated_solids(&self) -> std::vec::Vec<Cuboid> {
         let clearance = self.radius_m + self.safety_margin_m;
-        named_solids(&self.obstacles, &self.objects)
+        named_solids(&self.obstacles, &self.object_shapes)
             .map(|(_, c)| c.inflated(clearance))
             .collect()
     }
@@ -476,16 +548,17 @@ fn zone_builder<'a>(
     }
 }
 
-/// Every obstacle part, then every object of interest, with the name of what it belongs to:
+/// Every obstacle part, then every part of each object of interest, with the name of what it
+/// belongs to:
 /// the solids of O_1 and O_2 before their inflation.
 fn named_solids<'a>(
     obstacles: &'a [Obstacle],
-    objects: &'a [ObjectOfInterest],
+    objects: &'a [Obstacle],
 ) -> impl Iterator<Item = (&'a Name, Cuboid)> {
     obstacles
         .iter()
+        .chain(objects)
         .flat_map(|o| o.shape.parts.iter().map(move |c| (&o.name, *c)))
-        .chain(objects.iter().map(|o| (&o.name, o.cuboid)))
 }
 
 fn validate_flight_plan(plan: &FlightPlanSpec) -> Result<(), MissionError> {

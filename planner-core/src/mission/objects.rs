@@ -7,29 +7,55 @@ use heapless::Vec;
 
 use super::checks::{cuboid, finite};
 use super::spec::{BoxSpec, Name, ObjectSpec};
-use super::{MissionError, ObjectOfInterest, Problem};
+use super::{MissionError, ObjectOfInterest, Obstacle, Problem};
 use crate::free_space::Reach;
-use crate::geometry::{Cuboid, FaceDir};
-use crate::limits::MAX_FACES;
+use crate::geometry::{Compound, Cuboid, FaceDir};
+use crate::limits::{MAX_FACES, MAX_OBJECTS, MAX_OBSTACLE_PARTS};
+use crate::surface;
 use crate::zones::{ZoneBuilder, ZoneError, ZoneIndex, ZoneSpec};
 
+/// Object `i` as written: its shape, solid as an obstacle is, and the pieces of its
+/// searched surface ([`crate::surface`], docs/design.md §18).
 pub(super) fn validate_object(
     i: usize,
     o: &ObjectSpec,
     world: &Cuboid,
-) -> Result<ObjectOfInterest, MissionError> {
-    let c = cuboid(
-        format_args!("objects[{i}]"),
-        &BoxSpec {
-            min: o.min,
-            max: o.max,
-        },
-    )?;
-    if !world.encloses(&c) {
-        return Err(MissionError::at(
-            format_args!("objects[{i}]"),
-            Problem::OutsideWorld,
-        ));
+) -> Result<(Obstacle, Vec<ObjectOfInterest, MAX_OBJECTS>), MissionError> {
+    let mut parts: Vec<Cuboid, MAX_OBSTACLE_PARTS> = Vec::new();
+    match (o.min, o.max, o.parts.is_empty()) {
+        (Some(min), Some(max), true) => {
+            let c = cuboid(format_args!("objects[{i}]"), &BoxSpec { min, max })?;
+            if !world.encloses(&c) {
+                return Err(MissionError::at(
+                    format_args!("objects[{i}]"),
+                    Problem::OutsideWorld,
+                ));
+            }
+            let _ = parts.push(c);
+        }
+        (None, None, false) => {
+            for (j, part) in o.parts.iter().enumerate() {
+                let field = format_args!("objects[{i}].parts[{j}]");
+                let c = cuboid(field, part)?;
+                if !world.encloses(&c) {
+                    return Err(MissionError::at(field, Problem::OutsideWorld));
+                }
+                // Cannot fail: `parts` has the capacity of `o.parts`.
+                let _ = parts.push(c);
+            }
+        }
+        (None, None, true) | (Some(_), None, true) | (None, Some(_), true) => {
+            return Err(MissionError::at(
+                format_args!("objects[{i}]"),
+                Problem::NoShape,
+            ))
+        }
+        (_, _, false) => {
+            return Err(MissionError::at(
+                format_args!("objects[{i}]"),
+                Problem::ShapeTwice,
+            ))
+        }
     }
     if o.faces.is_empty() {
         return Err(MissionError::at(
@@ -56,12 +82,38 @@ pub(super) fn validate_object(
             },
         ));
     }
-    Ok(ObjectOfInterest {
+    let pieces = surface::pieces(&parts, &o.faces).map_err(|full| {
+        MissionError::at(
+            format_args!("objects[{i}].parts"),
+            Problem::Capacity {
+                limit: full.limit,
+                max: full.max,
+            },
+        )
+    })?;
+    if pieces.is_empty() {
+        return Err(MissionError::at(
+            format_args!("objects[{i}].faces"),
+            Problem::NothingExposed,
+        ));
+    }
+    let numbered = pieces.len() > 1;
+    let objects = pieces
+        .into_iter()
+        .zip(1u8..)
+        .map(|(p, k)| ObjectOfInterest {
+            name: o.name.clone(),
+            piece: if numbered { k } else { 0 },
+            cuboid: p.cuboid,
+            faces: p.faces,
+            q,
+        })
+        .collect();
+    let shape = Obstacle {
         name: o.name.clone(),
-        cuboid: c,
-        faces: o.faces.clone(),
-        q,
-    })
+        shape: Compound { parts },
+    };
+    Ok((shape, objects))
 }
 
 /// Refuses object `i` unless one of its zones that guarantees its `Q` (with every cell in
@@ -71,6 +123,7 @@ pub(super) fn validate_object(
 pub(super) fn check_reach(
     i: usize,
     o: &ObjectOfInterest,
+    in_file: &[FaceDir],
     builder: &ZoneBuilder<'_>,
     zone_specs: &[ZoneSpec],
     reach: &Reach,
@@ -119,7 +172,7 @@ pub(super) fn check_reach(
             zone,
         },
     };
-    Err(face_error(i, &o.name, &o.faces, c.face, problem))
+    Err(face_error(i, o.label(), in_file, c.face, problem))
 }
 
 /// Refuses object `i` unless one of its zones guarantees its `Q` over all its faces with
@@ -127,6 +180,7 @@ pub(super) fn check_reach(
 pub(super) fn check_zones(
     i: usize,
     o: &ObjectOfInterest,
+    in_file: &[FaceDir],
     builder: &ZoneBuilder<'_>,
     zone_specs: &[ZoneSpec],
     names: &[Name],
@@ -170,8 +224,8 @@ pub(super) fn check_zones(
         if let Some((k, h)) = hidden {
             return Err(face_error(
                 i,
-                &o.name,
-                &o.faces,
+                o.label(),
+                in_file,
                 h.face,
                 Problem::CellHidden {
                     face: h.face,
@@ -217,15 +271,16 @@ pub(super) fn zone_error(field: impl core::fmt::Display, e: ZoneError) -> Missio
     }
 }
 
-/// `problem` of `face` of object `i`, `name`, whose faces are `faces`: the field names the
-/// face by its index in the object's list, as the file counts it.
+/// `problem` of `face` of object `i` of the file, `label` (its name, or the label of one
+/// piece of it), which lists the faces `in_file`: the field names the face by its index in
+/// that list, as the file counts it.
 pub(super) fn face_error(
     i: usize,
-    name: &Name,
-    faces: &[FaceDir],
+    label: impl core::fmt::Display,
+    in_file: &[FaceDir],
     face: FaceDir,
     problem: Problem,
 ) -> MissionError {
-    let k = faces.iter().position(|&f| f == face).unwrap_or(0);
-    MissionError::at(format_args!("objects[{i}] `{name}` faces[{k}]"), problem)
+    let k = in_file.iter().position(|&f| f == face).unwrap_or(0);
+    MissionError::at(format_args!("objects[{i}] `{label}` faces[{k}]"), problem)
 }

@@ -193,7 +193,9 @@ pub struct CameraSpec {
     pub zone_count: Option<u8>,
 }
 
-/// An object of interest: a cuboid, the faces to search and the required `Q`.
+/// An object of interest: a cuboid (`min`, `max`) or a union of cuboids (`parts`, paper
+/// sec 3, compound objects), the faces to search and the required `Q`. Of a compound one,
+/// the exposed part of each face facing one of `faces` is searched (docs/design.md §18).
 #[derive(Debug, Clone, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
@@ -201,10 +203,15 @@ pub struct ObjectSpec {
     /// Its name.
     #[cfg_attr(feature = "serde", serde(deserialize_with = "de::name"))]
     pub name: Name,
-    /// Corner with the smallest coordinates, metres.
-    pub min: [f64; 3],
+    /// Corner with the smallest coordinates, metres (with `max`, in place of `parts`).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub min: Option<[f64; 3]>,
     /// Corner with the largest coordinates, metres.
-    pub max: [f64; 3],
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub max: Option<[f64; 3]>,
+    /// The cuboids whose union it is (in place of `min` and `max`).
+    #[cfg_attr(feature = "serde", serde(default, deserialize_with = "de::parts"))]
+    pub parts: Vec<BoxSpec, MAX_OBSTACLE_PARTS>,
     /// The faces to search (`north`, `south`, `east`, `west`, `top`, `bottom`).
     #[cfg_attr(feature = "serde", serde(deserialize_with = "de::faces"))]
     pub faces: Vec<FaceDir, MAX_FACES>,
@@ -213,19 +220,45 @@ pub struct ObjectSpec {
 }
 
 impl ObjectSpec {
-    /// The object as an obstacle of one part, named as it is: what it is to a vehicle that
-    /// does not search it (a fleet's other vehicles, a partial search that left all of its
-    /// faces out).
+    /// The object of the one cuboid `min`, `max`.
+    pub fn cuboid(
+        name: Name,
+        min: [f64; 3],
+        max: [f64; 3],
+        faces: Vec<FaceDir, MAX_FACES>,
+        q: f64,
+    ) -> Self {
+        Self {
+            name,
+            min: Some(min),
+            max: Some(max),
+            parts: Vec::new(),
+            faces,
+            q,
+        }
+    }
+
+    /// Its cuboids as written: `parts`, or the one of `min` and `max` when both are given
+    /// (validation refuses any other form).
+    pub fn boxes(&self) -> Vec<BoxSpec, MAX_OBSTACLE_PARTS> {
+        match (self.min, self.max) {
+            (Some(min), Some(max)) if self.parts.is_empty() => {
+                let mut one = Vec::new();
+                // Cannot fail: one part.
+                let _ = one.push(BoxSpec { min, max });
+                one
+            }
+            _ => self.parts.clone(),
+        }
+    }
+
+    /// The object as an obstacle of its cuboids, named as it is: what it is to a vehicle
+    /// that does not search it (a fleet's other vehicles, a partial search that left all of
+    /// its faces out).
     pub fn as_obstacle(&self) -> ObstacleSpec {
-        let mut parts = Vec::new();
-        // Cannot fail: one part.
-        let _ = parts.push(BoxSpec {
-            min: self.min,
-            max: self.max,
-        });
         ObstacleSpec {
             name: self.name.clone(),
-            parts,
+            parts: self.boxes(),
         }
     }
 }
