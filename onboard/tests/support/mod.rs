@@ -25,6 +25,9 @@ use searchplan_link::contract::{
 use searchplan_link::services::{open_services, upload_publisher, LinkConfig, Services};
 
 /// A mission of the repository.
+/// The stack of a process's main thread on Linux by default (`ulimit -s`).
+const MAIN_STACK_BYTES: usize = 8 << 20;
+
 pub fn mission(name: &str) -> Mission {
     Mission::load(format!(
         "{}/../missions/{name}.toml",
@@ -76,12 +79,19 @@ impl Onboard {
         before_run: impl FnOnce() + Send + 'static,
     ) -> Self {
         let (tx, rx) = mpsc::channel();
-        let thread = std::thread::spawn(move || {
-            let mut runner = Runner::new(settings, mission).expect("onboard's services");
-            tx.send(runner.stop_flag()).expect("the test waits");
-            before_run();
-            runner.run().expect("onboard's loop")
-        });
+        // The stack of the main thread onboard's loop runs on (`ulimit -s`, 8 MiB), not a
+        // spawned thread's 2 MiB: an unoptimised build copies the runner (167 kB, three
+        // missions) through several frames, 2.1 MB in all since compound objects grew the
+        // mission to 52 kB.
+        let thread = std::thread::Builder::new()
+            .stack_size(MAIN_STACK_BYTES)
+            .spawn(move || {
+                let mut runner = Runner::new(settings, mission).expect("onboard's services");
+                tx.send(runner.stop_flag()).expect("the test waits");
+                before_run();
+                runner.run().expect("onboard's loop")
+            })
+            .expect("onboard's thread");
         let stop = rx.recv().expect("onboard started");
         Self {
             stop,
