@@ -8,7 +8,7 @@
 //! - a goal cut off from the start: a flood over 1 m voxels of the free space built here
 //!   does not reach it;
 //! - a cell hidden by, or a region filled by, a named solid: without that solid the same
-//!   refusal is gone;
+//!   refusal is gone; by the building itself, only when it is an L;
 //! - a cell cut off: without the walls and posts that refusal is gone (unless the building
 //!   is an L, whose inner corner can cut a region off);
 //! - no zone meets `Q`, the best guaranteeing `p`: with `Q` just below `p` that refusal is
@@ -333,12 +333,18 @@ fn confirm(scene: &Scene, text: &str, e: &planner_core::mission::MissionError) {
             let mut without = spec.clone();
             let before = without.obstacles.len();
             without.obstacles.retain(|o| o.name != *blocker);
-            // The building itself may hide or fill (an L's wing): then nothing to take out.
             if without.obstacles.len() < before {
                 assert!(
                     !same(refusal_of(without)),
                     "{e}: the same without {blocker}\n{text}"
                 );
+            } else {
+                // The building itself: only an L can, one part hiding or filling the regions
+                // of the other's faces (a box's own regions start d_min = 4 m out, beyond
+                // its inflation of 3.5 m). Such as the strip of a bar's wall above a lower
+                // wing, whose regions lie on the wing's inflated roof.
+                assert_eq!(blocker.as_str(), "building", "{e}\n{text}");
+                assert!(scene.parts.len() > 1, "{e}: by a box itself\n{text}");
             }
         }
         Problem::CellUnreachable { .. } => {
