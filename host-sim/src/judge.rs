@@ -395,33 +395,24 @@ struct PathVerdict {
 
 fn solids(mission: &Mission) -> Vec<Solid<'_>> {
     let radius = mission.radius_m;
-    let obstacles = mission.obstacles.iter().flat_map(|o| {
-        o.shape
-            .parts
-            .iter()
-            .enumerate()
-            .map(move |(part, c)| Solid {
-                kind: SolidKind::Obstacle,
-                name: o.name.as_str(),
-                part,
-                raw: *c,
-                inflated: c.inflated(radius),
-            })
-    });
-    let objects = mission.object_shapes.iter().flat_map(|o| {
-        o.shape
-            .parts
-            .iter()
-            .enumerate()
-            .map(move |(part, c)| Solid {
-                kind: SolidKind::Object,
-                name: o.name.as_str(),
-                part,
-                raw: *c,
-                inflated: c.inflated(radius),
-            })
-    });
-    obstacles.chain(objects).collect()
+    let obstacles = mission.obstacles.iter().map(|o| (SolidKind::Obstacle, o));
+    let objects = mission.object_shapes.iter().map(|o| (SolidKind::Object, o));
+    obstacles
+        .chain(objects)
+        .flat_map(|(kind, o)| {
+            o.shape
+                .parts
+                .iter()
+                .enumerate()
+                .map(move |(part, c)| Solid {
+                    kind,
+                    name: o.name.as_str(),
+                    part,
+                    raw: *c,
+                    inflated: c.inflated(radius),
+                })
+        })
+        .collect()
 }
 
 fn judge_path(mission: &Mission, samples: &[Sample]) -> PathVerdict {
