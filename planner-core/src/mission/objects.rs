@@ -3,11 +3,13 @@
 //! from the start (§14). A refusal here names one face, which a partial search leaves out
 //! (§17).
 
+use core::fmt::Write;
+
 use heapless::Vec;
 
 use super::checks::{cuboid, finite};
-use super::spec::{BoxSpec, Name, ObjectSpec};
-use super::{MissionError, ObjectOfInterest, Obstacle, Problem};
+use super::spec::{Name, ObjectSpec};
+use super::{FieldPath, MissionError, ObjectOfInterest, Obstacle, Problem};
 use crate::free_space::Reach;
 use crate::geometry::{Compound, Cuboid, FaceDir};
 use crate::limits::{MAX_FACES, MAX_OBJECTS, MAX_OBSTACLE_PARTS};
@@ -21,41 +23,31 @@ pub(super) fn validate_object(
     o: &ObjectSpec,
     world: &Cuboid,
 ) -> Result<(Obstacle, Vec<ObjectOfInterest, MAX_OBJECTS>), MissionError> {
+    let single = o.parts.is_empty();
+    let problem = match (o.min.is_some(), o.max.is_some()) {
+        (true, true) if single => None,
+        (false, false) if !single => None,
+        _ if single => Some(Problem::NoShape),
+        _ => Some(Problem::ShapeTwice),
+    };
+    if let Some(problem) = problem {
+        return Err(MissionError::at(format_args!("objects[{i}]"), problem));
+    }
     let mut parts: Vec<Cuboid, MAX_OBSTACLE_PARTS> = Vec::new();
-    match (o.min, o.max, o.parts.is_empty()) {
-        (Some(min), Some(max), true) => {
-            let c = cuboid(format_args!("objects[{i}]"), &BoxSpec { min, max })?;
-            if !world.encloses(&c) {
-                return Err(MissionError::at(
-                    format_args!("objects[{i}]"),
-                    Problem::OutsideWorld,
-                ));
-            }
-            let _ = parts.push(c);
+    for (j, part) in o.boxes().iter().enumerate() {
+        let mut field = FieldPath::new();
+        // A path longer than the buffer is cut, as `MissionError::at` cuts it.
+        let _ = if single {
+            write!(field, "objects[{i}]")
+        } else {
+            write!(field, "objects[{i}].parts[{j}]")
+        };
+        let c = cuboid(&field, part)?;
+        if !world.encloses(&c) {
+            return Err(MissionError::at(&field, Problem::OutsideWorld));
         }
-        (None, None, false) => {
-            for (j, part) in o.parts.iter().enumerate() {
-                let field = format_args!("objects[{i}].parts[{j}]");
-                let c = cuboid(field, part)?;
-                if !world.encloses(&c) {
-                    return Err(MissionError::at(field, Problem::OutsideWorld));
-                }
-                // Cannot fail: `parts` has the capacity of `o.parts`.
-                let _ = parts.push(c);
-            }
-        }
-        (None, None, true) | (Some(_), None, true) | (None, Some(_), true) => {
-            return Err(MissionError::at(
-                format_args!("objects[{i}]"),
-                Problem::NoShape,
-            ))
-        }
-        (_, _, false) => {
-            return Err(MissionError::at(
-                format_args!("objects[{i}]"),
-                Problem::ShapeTwice,
-            ))
-        }
+        // Cannot fail: `parts` has the capacity of `o.boxes()`.
+        let _ = parts.push(c);
     }
     if o.faces.is_empty() {
         return Err(MissionError::at(

@@ -220,24 +220,6 @@ pub struct ObjectSpec {
 }
 
 impl ObjectSpec {
-    /// The object of the one cuboid `min`, `max`.
-    pub fn cuboid(
-        name: Name,
-        min: [f64; 3],
-        max: [f64; 3],
-        faces: Vec<FaceDir, MAX_FACES>,
-        q: f64,
-    ) -> Self {
-        Self {
-            name,
-            min: Some(min),
-            max: Some(max),
-            parts: Vec::new(),
-            faces,
-            q,
-        }
-    }
-
     /// Its cuboids as written: `parts`, or the one of `min` and `max` when both are given
     /// (validation refuses any other form).
     pub fn boxes(&self) -> Vec<BoxSpec, MAX_OBSTACLE_PARTS> {
