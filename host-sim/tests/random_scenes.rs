@@ -268,9 +268,9 @@ impl Voxels {
     }
 }
 
-/// The refusal of `text`, or `None` when it is accepted.
-fn refusal(text: &str) -> Option<planner_core::mission::MissionError> {
-    Mission::from_toml_str(text).err().map(|e| match e {
+/// The mission of `text`, or its refusal.
+fn load(text: &str) -> Result<Mission, planner_core::mission::MissionError> {
+    Mission::from_toml_str(text).map_err(|e| match e {
         planner_core::mission::LoadError::Invalid(e) => e,
         other => panic!("the generated file does not parse: {other}\n{text}"),
     })
@@ -390,14 +390,13 @@ proptest! {
         scene in scene()
     ) {
         let text = scene.toml();
-        match refusal(&text) {
-            Some(e) => {
+        match load(&text) {
+            Err(e) => {
                 println!("refused: {e}");
                 confirm(&scene, &text, &e);
             }
-            None => {
+            Ok(mission) => {
                 println!("accepted");
-                let mission = Mission::from_toml_str(&text).unwrap();
                 let settings = FlightSettings {
                     rehearse: false,
                     ..FlightSettings::for_mission(&mission)
